@@ -1,0 +1,71 @@
+# One seed drives every random choice of the pipeline.
+seed: 0
+
+# The 2D aortic arch phantom (paper Fig. 1). mm, degrees counter-clockwise from +x; y points up.
+geometry:
+  spacing_mm: 0.25            # centerline samples, dense for accurate closest-point distances
+  wall_segment_mm: 2.0        # longest straight wall segment handed to the simulation
+  fillet_radius_mm: 3.0       # rounds the corners where branches open into their parent
+  insertion_offset_mm: 5.0    # insertion point above the closed distal end of the descending aorta
+  valve_region_length_mm: 25.0  # sensitive lower part of the ascending aorta (red in Fig. 1)
+  target_end_margin_mm: 5.0   # targets keep this far from a branch's closed end
+  aorta:
+    diameter_mm: 18.0
+    arch_radius_mm: 30.0
+    descending_length_mm: 90.0
+    ascending_length_mm: 55.0
+  branches:
+    bct:  {parent: aorta, arch_angle_deg: 140.0, direction_deg: 110.0, length_mm: 30.0, diameter_mm: 9.0}
+    rsa:  {parent: bct, direction_deg: 165.0, length_mm: 55.0, diameter_mm: 6.5}
+    rcca: {parent: bct, direction_deg: 95.0, length_mm: 65.0, diameter_mm: 6.5}
+    lcca: {parent: aorta, arch_angle_deg: 100.0, direction_deg: 88.0, length_mm: 75.0, diameter_mm: 7.0}
+    lsa:  {parent: aorta, arch_angle_deg: 65.0, direction_deg: 65.0, length_mm: 75.0, diameter_mm: 8.0}
+  variation:
+    seed: null                # null: the fixed arch; an integer: a seeded variant
+    scale_min: 0.7
+    scale_max: 1.3
+    angle_jitter_deg: 10.0
+
+# The navigation task (paper Section 2.3).
+env:
+  target_threshold_mm: 5.0    # success: tip within 5 mm of the target
+  max_episode_steps: 200      # 200 control steps = 26.7 s at 7.5 Hz
+  observation_margin_mm: 10.0 # positions normalised over the arch's bounding box plus this margin
+
+# Controllers: reward weights only, every other setting is shared (paper Section 2.3).
+controllers:
+  baseline:                   # R_base
+    step: -0.005
+    pathlength_per_mm: -0.001
+    target: 1.0
+  quality:                    # R_quality = R_base + R_force + R_valve
+    step: -0.005
+    pathlength_per_mm: -0.001
+    target: 1.0
+    force_per_uN: -4.93e-7
+    valve: -0.1
+
+# The guidewire simulation (src/guidewire/sim/). mm, g, s: forces in uN (1 mN = 1000 uN).
+sim:
+  control_dt_s: 0.13333333333333333          # 7.5 Hz control (paper)
+  substeps: 20                               # physics substeps per control step; fewer let the chain tunnel through walls
+  solver_iterations: 10                      # pymunk solver iterations per substep
+  max_translation_mm_s: 50.0                 # drive limit both ways (authors' code 2022)
+  max_rotation_rad_s: 1.5                    # drive limit both ways (authors' code 2022)
+  wire_diameter_mm: 0.9                      # a 0.035 inch wire
+  tip_length_mm: 20.0                        # J-tip length
+  tip_bend_rad: 1.4                          # J-tip total bend, about 0.45 pi
+  tip_element_mm: 2.5                        # finer elements in the tip: its curvature needs them
+  shaft_element_mm: 5.0                      # coarse shaft elements keep the chain short and the step fast
+  initial_inserted_mm: 30.0                  # the tip plus two shaft elements past the insertion point
+  min_inserted_mm: 25.0                      # the tip plus one shaft element always stay in
+  max_inserted_mm: 500.0                     # working length of the wire
+  linear_density_g_mm: 0.01                  # heavier than a real wire (0.005): a stable coarse substep
+  shaft_bending_stiffness_uN_mm2: 50000.0    # EI, far below a real wire's so the substep stays coarse
+  tip_bending_stiffness_uN_mm2: 20000.0      # the floppy tip is softer than the shaft
+  bending_damping_ratio: 0.5                 # rotary spring damping, fraction of critical
+  wall_friction: 0.1                         # wire-wall Coulomb friction (coated wire on endothelium)
+  drive_max_force_uN: 20000.0                # 20 mN: beyond it the drive slips instead of forcing the wire through walls
+  drive_max_torque_uN_mm: 100000.0           # holds the base element along the insertion axis
+  velocity_damping_per_s: 0.5                # viscous drag of blood on the wire [1/s]
+  max_speed_mm_s: 5000.0                     # faster than this is a numerical blow-up

@@ -1,0 +1,29 @@
+"""Shared fixtures: the project's own params and the arches built from them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from guidewire.config import Params, load_params
+from guidewire.geometry import Arch, build_arch
+
+ROOT = Path(__file__).resolve().parents[1]
+VARIANT_SEEDS = (0, 1, 2, 3, 4)
+
+
+@pytest.fixture(scope="session")
+def params() -> Params:
+    return load_params(ROOT / "params.yaml")
+
+
+@pytest.fixture(scope="session")
+def arch(params: Params) -> Arch:
+    return build_arch(params.geometry)
+
+
+@pytest.fixture(scope="session")
+def arches(params: Params) -> dict[int | None, Arch]:
+    """The fixed arch (key None) and a few seeded variants."""
+    return {seed: build_arch(params.geometry, variation_seed=seed) for seed in (None, *VARIANT_SEEDS)}
