@@ -13,3 +13,37 @@ stages:
       - data/geometry/arch.json
       - reports/figures/arch.png:
           cache: false
+
+  train:
+    foreach: ${controllers}
+    do:
+      cmd: >-
+        python pipeline/train.py --controller ${key} --params params.yaml --arch data/geometry/arch.json
+        --runs data/train_runs --models data/models --model-dir data/models/${key}
+        --curve reports/curves/${key}.csv --metrics reports/metrics/train_${key}.json
+      deps:
+        - pipeline/train.py
+        - pipeline/_cli.py
+        - data/geometry/arch.json
+        - src/guidewire/config.py
+        - src/guidewire/rewards.py
+        - src/guidewire/control
+        - src/guidewire/env
+        - src/guidewire/sim
+      params:
+        - seed
+        - sim
+        - env
+        - sac
+        - train
+        - controllers.${key}
+      outs:
+        - data/models/${key}
+      metrics:
+        - reports/metrics/train_${key}.json:
+            cache: false
+      plots:
+        - reports/curves/${key}.csv:
+            cache: false
+            x: step
+            y: success_rate

@@ -45,27 +45,55 @@ controllers:
     force_per_uN: -4.93e-7
     valve: -0.1
 
+# Soft actor-critic, shared by every controller (stable-baselines3 SAC; see README for the choices).
+sac:
+  net_arch: [256, 256]
+  learning_rate: 0.0003
+  batch_size: 256
+  buffer_size: 1000000
+  learning_starts: 10000      # random warm-up steps (authors' code: 1e4)
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: auto
+  train_freq: 1
+  gradient_steps: 1
+
+# Training budget and periodic evaluation (paper: 2e6 steps, eval every 5e4 on 1000 episodes).
+train:
+  total_steps: 200000
+  eval_freq: 10000
+  eval_episodes: 100
+  eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...
+  torch_threads: 1
+  parallel: true              # the first train stage also starts the other controllers: one core each
+
+# Final evaluation of each best checkpoint.
+evaluate:
+  episodes: 1000
+  seed_offset: 2000000        # disjoint from the checkpoint-selection seeds
+  rerun_episodes: 20
+
 # The guidewire simulation (src/guidewire/sim/). mm, g, s: forces in uN (1 mN = 1000 uN).
 sim:
-  control_dt_s: 0.13333333333333333          # 7.5 Hz control (paper)
-  substeps: 20                               # physics substeps per control step; fewer let the chain tunnel through walls
-  solver_iterations: 10                      # pymunk solver iterations per substep
-  max_translation_mm_s: 50.0                 # drive limit both ways (authors' code 2022)
-  max_rotation_rad_s: 1.5                    # drive limit both ways (authors' code 2022)
-  wire_diameter_mm: 0.9                      # a 0.035 inch wire
-  tip_length_mm: 20.0                        # J-tip length
-  tip_bend_rad: 1.4                          # J-tip total bend, about 0.45 pi
-  tip_element_mm: 2.5                        # finer elements in the tip: its curvature needs them
-  shaft_element_mm: 5.0                      # coarse shaft elements keep the chain short and the step fast
-  initial_inserted_mm: 30.0                  # the tip plus two shaft elements past the insertion point
-  min_inserted_mm: 25.0                      # the tip plus one shaft element always stay in
-  max_inserted_mm: 500.0                     # working length of the wire
-  linear_density_g_mm: 0.01                  # heavier than a real wire (0.005): a stable coarse substep
-  shaft_bending_stiffness_uN_mm2: 50000.0    # EI, far below a real wire's so the substep stays coarse
-  tip_bending_stiffness_uN_mm2: 20000.0      # the floppy tip is softer than the shaft
-  bending_damping_ratio: 0.5                 # rotary spring damping, fraction of critical
-  wall_friction: 0.1                         # wire-wall Coulomb friction (coated wire on endothelium)
-  drive_max_force_uN: 20000.0                # 20 mN: beyond it the drive slips instead of forcing the wire through walls
-  drive_max_torque_uN_mm: 100000.0           # holds the base element along the insertion axis
-  velocity_damping_per_s: 0.5                # viscous drag of blood on the wire [1/s]
-  max_speed_mm_s: 5000.0                     # faster than this is a numerical blow-up
+  control_dt_s: 0.13333333333333333           # 7.5 Hz control (paper)
+  substeps: 20                                # physics substeps per control step; fewer let the chain tunnel through walls
+  solver_iterations: 10                       # pymunk solver iterations per substep
+  max_translation_mm_s: 50.0                  # drive limit both ways (authors' code 2022)
+  max_rotation_rad_s: 1.5                     # drive limit both ways (authors' code 2022)
+  wire_diameter_mm: 0.9                       # a 0.035 inch wire
+  tip_length_mm: 20.0                         # J-tip length
+  tip_bend_rad: 1.4                           # J-tip total bend, about 0.45 pi
+  tip_element_mm: 2.5                         # finer elements in the tip: its curvature needs them
+  shaft_element_mm: 5.0                       # coarse shaft elements keep the chain short and the step fast
+  initial_inserted_mm: 30.0                   # the tip plus two shaft elements past the insertion point
+  min_inserted_mm: 25.0                       # the tip plus one shaft element always stay in
+  max_inserted_mm: 500.0                      # working length of the wire
+  linear_density_g_mm: 0.1                    # 20x a real wire (0.005): the stiff joints stay stable at a coarse substep
+  shaft_bending_stiffness_uN_mm2: 500000.0    # EI, far below a real wire's so the substep stays coarse
+  tip_bending_stiffness_uN_mm2: 50000.0       # the floppy tip is softer than the shaft
+  bending_damping_ratio: 0.5                  # rotary spring damping, fraction of critical
+  wall_friction: 0.1                          # wire-wall Coulomb friction (coated wire on endothelium)
+  drive_max_force_uN: 10000.0                 # 10 mN: beyond it the drive slips instead of forcing the wire through walls
+  drive_max_torque_uN_mm: 100000.0            # holds the base element along the insertion axis
+  velocity_damping_per_s: 0.5                 # viscous drag of blood on the wire [1/s]
+  max_speed_mm_s: 5000.0                      # faster than this is a numerical blow-up

@@ -11,7 +11,7 @@ Units are in the field names (``_mm``, ``_deg``, ``_s``); simulation units are m
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -163,17 +163,17 @@ class SimConfig(Section):
     """Pulling stops at this inserted length [mm]; at least the tip plus one shaft element."""
     max_inserted_mm: float = Field(default=500.0, gt=0, le=2000)
     """Pushing stops at this inserted length [mm] (the wire's working length)."""
-    linear_density_g_mm: float = Field(default=0.01, gt=0, le=10)
-    """Mass per length of the wire [g/mm]; larger than a real wire's 0.005 for a stable coarse time step."""
-    shaft_bending_stiffness_uN_mm2: float = Field(default=5.0e4, gt=0, le=1e10)
+    linear_density_g_mm: float = Field(default=0.1, gt=0, le=10)
+    """Mass per length of the wire [g/mm]; 20x a real wire's 0.005, so the stiff joints are stable at a coarse substep."""
+    shaft_bending_stiffness_uN_mm2: float = Field(default=5.0e5, gt=0, le=1e10)
     """Bending stiffness EI of the shaft [uN mm^2]; a joint between elements of length l gets EI / l."""
-    tip_bending_stiffness_uN_mm2: float = Field(default=2.0e4, gt=0, le=1e10)
+    tip_bending_stiffness_uN_mm2: float = Field(default=5.0e4, gt=0, le=1e10)
     """Bending stiffness EI of the J-tip [uN mm^2]; softer than the shaft like a real floppy tip."""
     bending_damping_ratio: float = Field(default=0.5, ge=0, le=10)
     """Damping of each rotary spring as a fraction of its element pair's critical damping [1]."""
     wall_friction: float = Field(default=0.1, ge=0, le=2)
     """Coulomb friction coefficient between wire and wall [1] (wall shapes have friction 1)."""
-    drive_max_force_uN: float = Field(default=2.0e4, gt=0, le=1e8)
+    drive_max_force_uN: float = Field(default=1.0e4, gt=0, le=1e8)
     """Largest axial force the base drive exerts on the wire [uN]; beyond it the drive slips."""
     drive_max_torque_uN_mm: float = Field(default=1.0e5, gt=0, le=1e10)
     """Largest torque with which the base drive holds the base element along the insertion axis [uN mm]."""
@@ -230,6 +230,68 @@ class RewardWeights(Section):
 
 
 # --------------------------------------------------------------------------------------------------
+# sac, train, evaluate
+# --------------------------------------------------------------------------------------------------
+class SacConfig(Section):
+    """Soft actor-critic (stable-baselines3 ``SAC``); shared by every controller."""
+
+    net_arch: list[int] = Field(min_length=1)
+    """Hidden layer sizes of actor and critics."""
+    learning_rate: float = Field(gt=0, le=1)
+    """Adam learning rate of actor, critics and entropy coefficient."""
+    batch_size: int = Field(ge=1)
+    """Transitions per gradient step."""
+    buffer_size: int = Field(ge=1)
+    """Replay buffer capacity [transitions]."""
+    learning_starts: int = Field(ge=0)
+    """Uniformly random warm-up steps before the first update."""
+    gamma: float = Field(gt=0, le=1)
+    """Discount factor per control step."""
+    tau: float = Field(gt=0, le=1)
+    """Polyak coefficient of the target critics."""
+    ent_coef: float | Literal["auto"]
+    """Entropy coefficient, or ``auto`` to tune it toward the target entropy (-2 for two actions)."""
+    train_freq: int = Field(ge=1)
+    """Environment steps between updates."""
+    gradient_steps: int = Field(ge=1)
+    """Gradient steps per update."""
+
+    @model_validator(mode="after")
+    def _positive_layers(self) -> SacConfig:
+        if any(n <= 0 for n in self.net_arch):
+            raise ValueError(f"net_arch layer sizes must be > 0, got {self.net_arch}")
+        return self
+
+
+class TrainConfig(Section):
+    """Training budget, periodic evaluation and resources (paper Section 2.4)."""
+
+    total_steps: int = Field(ge=1)
+    """Environment steps per controller (paper: 2e6)."""
+    eval_freq: int = Field(ge=1)
+    """Environment steps between evaluations (paper: 5e4)."""
+    eval_episodes: int = Field(ge=1)
+    """Deterministic episodes per evaluation (paper: 1000), on one fixed list of seeds."""
+    eval_seed_offset: int = Field(ge=0)
+    """Evaluation episode i during training uses seed ``seed + eval_seed_offset + i``."""
+    torch_threads: int = Field(ge=1, le=64)
+    """torch threads per training process (1: two controllers train at once, one core each)."""
+    parallel: bool
+    """The first train stage to run also starts every other controller whose training is out of date."""
+
+
+class EvaluateConfig(Section):
+    """Final evaluation of each controller's best checkpoint (paper Section 2.4)."""
+
+    episodes: int = Field(ge=1)
+    """Deterministic episodes (paper: 1000)."""
+    seed_offset: int = Field(ge=0)
+    """Episode i uses seed ``seed + seed_offset + i``; disjoint from the training evaluation seeds."""
+    rerun_episodes: int = Field(ge=0)
+    """How many of the episodes also go into the rerun recording (all go to MCAP)."""
+
+
+# --------------------------------------------------------------------------------------------------
 # the whole file
 # --------------------------------------------------------------------------------------------------
 class Params(Section):
@@ -242,6 +304,22 @@ class Params(Section):
     env: EnvConfig
     controllers: dict[str, RewardWeights]
     """One entry per controller to train and evaluate (``baseline``, ``quality``, ...)."""
+    sac: SacConfig
+    train: TrainConfig
+    evaluate: EvaluateConfig
+
+    @model_validator(mode="after")
+    def _disjoint_seeds(self) -> Params:
+        during = range(self.train.eval_seed_offset, self.train.eval_seed_offset + self.train.eval_episodes)
+        final = range(self.evaluate.seed_offset, self.evaluate.seed_offset + self.evaluate.episodes)
+        if during.start < final.stop and final.start < during.stop:
+            raise ValueError(
+                f"evaluate.seed_offset: final evaluation seeds [{final.start}, {final.stop}) overlap the "
+                f"checkpoint-selection seeds [{during.start}, {during.stop}) of train.eval_seed_offset"
+            )
+        if not self.controllers:
+            raise ValueError("controllers must name at least one controller")
+        return self
 
     def controller(self, name: str) -> RewardWeights:
         """The reward weights of controller ``name``; ConfigError if params.yaml has no such controller."""
@@ -302,6 +380,10 @@ __all__ = [
     "BranchConfig",
     "ConfigError",
     "EnvConfig",
+    "EvaluateConfig",
+    "SacConfig",
+    "SimConfig",
+    "TrainConfig",
     "RewardWeights",
     "GeometryConfig",
     "Params",

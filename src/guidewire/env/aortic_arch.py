@@ -107,6 +107,8 @@ class AorticArchEnv(gym.Env):
         self._last_tip = self.sim.tip_position.copy()
         self._last_action = np.zeros(2, dtype=np.float32)
         self._pathlength_mm = 0.0
+        self.last_step_result: StepResult | None = None
+        """The sim's measurement of the last step (contact points and forces); None right after reset."""
 
     # ------------------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -118,6 +120,7 @@ class AorticArchEnv(gym.Env):
         self._last_tip = tip
         self._last_action = np.zeros(2, dtype=np.float32)
         self._pathlength_mm = self._pathlength(tip)
+        self.last_step_result = None
         return self._observation(tip), self._info(tip, self._pathlength_mm, None, {}, reached=False)
 
     def step(self, action: np.ndarray):
@@ -143,6 +146,7 @@ class AorticArchEnv(gym.Env):
         info = self._info(tip, pathlength, result, terms, reached=reached)
         info["translation_mm_s"], info["rotation_rad_s"] = translation_mm_s, rotation_rad_s
         self._last_tip, self._last_action, self._pathlength_mm = tip, action, pathlength
+        self.last_step_result = result
         reward = float(sum(terms.values()))
         return observation, reward, reached and not result.sim_error, result.sim_error, info
 

@@ -1,0 +1,1 @@
+"""SAC controllers: training with periodic evaluation, background runs, learning curves."""

@@ -1,0 +1,238 @@
+"""SAC training of one controller with periodic evaluation, best-checkpoint selection and resume.
+
+A training run lives in its own work directory (outside DVC's declared outputs, which DVC deletes before
+a stage runs)::
+
+    key.txt                 run key: params, arch and code the run belongs to; another key starts over
+    checkpoint/model.zip    model at the last evaluation
+    checkpoint/replay.pkl   its replay buffer
+    checkpoint/state.json   curve rows, best so far, wall time, RNG states
+    best.zip                checkpoint with the highest success rate so far
+    progress.json           steps done, speed, last success rate (read by the stage's progress bar)
+    done.json               written once the run is complete
+    failed.json             written if the run stopped on an error
+
+Interrupted runs (Ctrl-C, a killed process, a stopped machine) resume from the last checkpoint: model,
+replay buffer, curve rows and RNG states. The environment starts a fresh episode on resume, seeded from
+the step count, so a resumed run is reproducible but not identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import random
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium.wrappers import TimeLimit
+import torch
+import yaml
+from stable_baselines3 import SAC
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
+from tqdm import tqdm
+
+from guidewire.config import Params, to_plain
+from guidewire.control.evaluation import curve_row, run_episodes
+from guidewire.env import AorticArchEnv
+from guidewire.geometry import Arch
+
+PROGRESS_EVERY_STEPS = 200
+"""progress.json is rewritten this often [env steps]: cheap, and fresh enough for a progress bar."""
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    os.replace(tmp, path)
+
+
+def make_training_env(params: Params, controller: str, arch: Arch) -> Monitor:
+    """The training env: the registered env's TimeLimit plus SB3's Monitor for episode statistics."""
+    env = AorticArchEnv(params=params, controller=controller, arch=arch)
+    return Monitor(TimeLimit(env, max_episode_steps=params.env.max_episode_steps))
+
+
+def make_sac(env: Monitor, params: Params, seed: int) -> SAC:
+    """SAC with every hyperparameter from ``params.sac``, on the CPU."""
+    cfg = params.sac
+    return SAC(
+        "MlpPolicy",
+        env,
+        learning_rate=cfg.learning_rate,
+        buffer_size=cfg.buffer_size,
+        learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch_size,
+        tau=cfg.tau,
+        gamma=cfg.gamma,
+        train_freq=cfg.train_freq,
+        gradient_steps=cfg.gradient_steps,
+        ent_coef=cfg.ent_coef,
+        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+class EvalCheckpointCallback(BaseCallback):
+    """Every ``eval_freq`` steps: evaluate, append a curve row, keep the best model, checkpoint.
+
+    :param run: the training run (work directory, params, evaluation seeds).
+    """
+
+    def __init__(self, run: TrainingRun) -> None:
+        super().__init__(verbose=0)
+        self.run = run
+        self.bar: tqdm | None = None
+
+    def _on_training_start(self) -> None:
+        total = self.run.params.train.total_steps
+        self.bar = tqdm(total=total, initial=self.num_timesteps, desc=f"train {self.run.controller}",
+                        unit="step", mininterval=2.0, dynamic_ncols=True)
+
+    def _on_step(self) -> bool:
+        assert self.bar is not None
+        self.bar.update(1)
+        if self.num_timesteps % PROGRESS_EVERY_STEPS == 0:
+            self.run.write_progress(self.num_timesteps)
+        if self.num_timesteps % self.run.params.train.eval_freq == 0:
+            row = self.run.evaluate(self.model, self.num_timesteps)
+            self.bar.set_postfix(success=f"{row['success_rate']:.2f}")
+            self.run.checkpoint(self.model)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class TrainingRun:
+    """One controller's training in ``workdir``: start or resume, evaluate, checkpoint, finish."""
+
+    def __init__(self, params: Params, controller: str, arch: Arch, workdir: Path, key: str) -> None:
+        self.params, self.controller, self.arch = params, controller, arch
+        self.workdir, self.key = Path(workdir), key
+        self.rows: list[dict[str, Any]] = []
+        self.best_success = -1.0
+        self.best_step = 0
+        self.wall_time_before_s = 0.0
+        self._segment_start = time.perf_counter()
+        self._resumed_step = 0
+        cfg = params.train
+        self.eval_seeds = [params.seed + cfg.eval_seed_offset + i for i in range(cfg.eval_episodes)]
+
+    # ------------------------------------------------------------------ paths
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.workdir / "checkpoint"
+
+    def _prepare_workdir(self) -> bool:
+        """Make the work directory for this key; True when a checkpoint of this key can be resumed."""
+        key_file = self.workdir / "key.txt"
+        if key_file.exists() and key_file.read_text().strip() != self.key:
+            shutil.rmtree(self.workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        key_file.write_text(self.key + "\n")
+        for stale in ("done.json", "failed.json"):
+            (self.workdir / stale).unlink(missing_ok=True)
+        return (self.checkpoint_dir / "state.json").exists()
+
+    def elapsed_s(self) -> float:
+        """Wall time of the run [s], summed over every resumed segment."""
+        return self.wall_time_before_s + time.perf_counter() - self._segment_start
+
+    # ------------------------------------------------------------------ steps of a run
+    def evaluate(self, model: SAC, step: int) -> dict[str, Any]:
+        """Evaluate deterministically on the fixed seeds, append the curve row, keep the best model."""
+        def policy(obs: np.ndarray) -> np.ndarray:
+            return model.predict(obs, deterministic=True)[0]
+
+        episodes = run_episodes(
+            lambda: AorticArchEnv(params=self.params, controller=self.controller, arch=self.arch),
+            policy, self.eval_seeds, self.params.env.max_episode_steps,
+        )
+        row = curve_row(step, episodes)
+        self.rows.append(row)
+        if row["success_rate"] > self.best_success:
+            self.best_success, self.best_step = row["success_rate"], step
+            model.save(self.workdir / "best.zip")
+        return row
+
+    def checkpoint(self, model: SAC) -> None:
+        """Model, replay buffer, curve rows and RNG states, replaced whole."""
+        tmp = self.workdir / "checkpoint.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        model.save(tmp / "model.zip")
+        model.save_replay_buffer(tmp / "replay.pkl")
+        state = {
+            "step": model.num_timesteps,
+            "rows": self.rows,
+            "best_success": self.best_success,
+            "best_step": self.best_step,
+            "wall_time_s": self.elapsed_s(),
+        }
+        (tmp / "state.json").write_text(json.dumps(state, indent=1))
+        rng = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate()}
+        (tmp / "rng.pkl").write_bytes(pickle.dumps(rng))
+        shutil.rmtree(self.checkpoint_dir, ignore_errors=True)
+        os.replace(tmp, self.checkpoint_dir)
+
+    def write_progress(self, step: int) -> None:
+        last = self.rows[-1]["success_rate"] if self.rows else None
+        speed = (step - self._resumed_step) / max(time.perf_counter() - self._segment_start, 1e-9)
+        _write_json(self.workdir / "progress.json", {
+            "step": step, "total_steps": self.params.train.total_steps, "steps_per_s": speed,
+            "last_success_rate": last, "pid": os.getpid(),
+        })
+
+    def _resume(self, env: Monitor) -> SAC:
+        state = json.loads((self.checkpoint_dir / "state.json").read_text())
+        self.rows, self.best_success, self.best_step = state["rows"], state["best_success"], state["best_step"]
+        self.wall_time_before_s = state["wall_time_s"]
+        model = SAC.load(self.checkpoint_dir / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(self.checkpoint_dir / "replay.pkl")
+        rng = pickle.loads((self.checkpoint_dir / "rng.pkl").read_bytes())
+        torch.set_rng_state(rng["torch"])
+        np.random.set_state(rng["numpy"])
+        random.setstate(rng["random"])
+        # A fresh episode, seeded from the step count so that a resumed run is reproducible.
+        model.set_random_seed(self.params.seed + model.num_timesteps)
+        return model
+
+    def train(self) -> dict[str, Any]:
+        """Run (or resume) to ``train.total_steps``; return the training metrics."""
+        torch.set_num_threads(self.params.train.torch_threads)
+        resumable = self._prepare_workdir()
+        env = make_training_env(self.params, self.controller, self.arch)
+        model = self._resume(env) if resumable else make_sac(env, self.params, self.params.seed)
+        self._segment_start, self._resumed_step = time.perf_counter(), model.num_timesteps
+        remaining = self.params.train.total_steps - model.num_timesteps
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=EvalCheckpointCallback(self),
+                        reset_num_timesteps=False, progress_bar=False)
+        if not self.rows or self.rows[-1]["step"] != model.num_timesteps:
+            self.evaluate(model, model.num_timesteps)
+            self.checkpoint(model)
+        return self.finish()
+
+    def finish(self) -> dict[str, Any]:
+        state = json.loads((self.checkpoint_dir / "state.json").read_text())
+        trained = self.params.train.total_steps
+        metrics = {
+            "best_success_rate": self.best_success,
+            "best_step": self.best_step,
+            "final_success_rate": self.rows[-1]["success_rate"],
+            "wall_time_s": round(state["wall_time_s"], 1),
+            "env_steps_per_s": round(trained / max(state["wall_time_s"], 1e-9), 1),
+        }
+        config = {"controller": self.controller, "run_key": self.key, "params": to_plain(self.params)}
+        (self.workdir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        _write_json(self.workdir / "done.json", {"key": self.key, "metrics": metrics, "rows": self.rows})
+        return metrics
