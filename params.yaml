@@ -75,25 +75,26 @@ evaluate:
 
 # The guidewire simulation (src/guidewire/sim/). mm, g, s: forces in uN (1 mN = 1000 uN).
 sim:
-  control_dt_s: 0.13333333333333333           # 7.5 Hz control (paper)
-  substeps: 20                                # physics substeps per control step; fewer let the chain tunnel through walls
-  solver_iterations: 10                       # pymunk solver iterations per substep
-  max_translation_mm_s: 50.0                  # drive limit both ways (authors' code 2022)
-  max_rotation_rad_s: 1.5                     # drive limit both ways (authors' code 2022)
-  wire_diameter_mm: 0.9                       # a 0.035 inch wire
-  tip_length_mm: 20.0                         # J-tip length
-  tip_bend_rad: 1.4                           # J-tip total bend, about 0.45 pi
-  tip_element_mm: 2.5                         # finer elements in the tip: its curvature needs them
-  shaft_element_mm: 5.0                       # coarse shaft elements keep the chain short and the step fast
-  initial_inserted_mm: 30.0                   # the tip plus two shaft elements past the insertion point
-  min_inserted_mm: 25.0                       # the tip plus one shaft element always stay in
-  max_inserted_mm: 500.0                      # working length of the wire
-  linear_density_g_mm: 0.1                    # 20x a real wire (0.005): the stiff joints stay stable at a coarse substep
-  shaft_bending_stiffness_uN_mm2: 500000.0    # EI, far below a real wire's so the substep stays coarse
-  tip_bending_stiffness_uN_mm2: 50000.0       # the floppy tip is softer than the shaft
-  bending_damping_ratio: 0.5                  # rotary spring damping, fraction of critical
-  wall_friction: 0.1                          # wire-wall Coulomb friction (coated wire on endothelium)
-  drive_max_force_uN: 10000.0                 # 10 mN: beyond it the drive slips instead of forcing the wire through walls
-  drive_max_torque_uN_mm: 100000.0            # holds the base element along the insertion axis
-  velocity_damping_per_s: 0.5                 # viscous drag of blood on the wire [1/s]
-  max_speed_mm_s: 5000.0                      # faster than this is a numerical blow-up
+  control_dt_s: 0.13333333333333333            # 7.5 Hz control (paper)
+  substeps: 20                                 # physics substeps per control step; fewer let the chain tunnel through walls
+  solver_iterations: 10                        # pymunk solver iterations per substep
+  max_translation_mm_s: 50.0                   # drive limit both ways (authors' code 2022)
+  max_rotation_rad_s: 1.5                      # drive limit both ways (authors' code 2022)
+  wire_diameter_mm: 0.9                        # a 0.035 inch wire
+  tip_length_mm: 20.0                          # J-tip length
+  tip_bend_rad: 1.4                            # J-tip total bend, about 0.45 pi
+  tip_element_mm: 2.5                          # finer elements in the tip: its curvature needs them
+  shaft_element_mm: 5.0                        # coarse shaft elements keep the chain short and the step fast
+  initial_inserted_mm: 30.0                    # the tip plus two shaft elements past the insertion point
+  min_inserted_mm: 25.0                        # the tip plus one shaft element always stay in
+  max_inserted_mm: 500.0                       # working length of the wire
+  linear_density_g_mm: 0.1                     # 20x a real wire (0.005): the stiff joints stay stable at a coarse substep
+  moment_of_inertia_factor: 10.0               # element inertia x this: no end-on spin through walls, stable stiff joints
+  shaft_bending_stiffness_uN_mm2: 1000000.0    # EI, ~1/2000 of a real 0.035 inch wire: sets the mN force scale, stable at 20 substeps
+  tip_bending_stiffness_uN_mm2: 100000.0       # the floppy J-tip: a tenth of the shaft
+  bending_damping_ratio: 0.5                   # rotary spring damping, fraction of critical
+  wall_friction: 0.2                           # wire-wall Coulomb friction (coated wire on endothelium)
+  drive_max_force_uN: 10000.0                  # 10 mN: beyond it the drive slips instead of forcing the wire through walls
+  drive_max_torque_uN_mm: 100000.0             # holds the base element along the insertion axis
+  velocity_damping_per_s: 0.5                  # viscous drag of blood on the wire [1/s]
+  max_speed_mm_s: 5000.0                       # faster than this is a numerical blow-up

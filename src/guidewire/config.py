@@ -165,13 +165,16 @@ class SimConfig(Section):
     """Pushing stops at this inserted length [mm] (the wire's working length)."""
     linear_density_g_mm: float = Field(default=0.1, gt=0, le=10)
     """Mass per length of the wire [g/mm]; 20x a real wire's 0.005, so the stiff joints are stable at a coarse substep."""
-    shaft_bending_stiffness_uN_mm2: float = Field(default=5.0e5, gt=0, le=1e10)
+    moment_of_inertia_factor: float = Field(default=10.0, ge=1, le=1000)
+    """Each element's moment of inertia is this times a rod's m l^2 / 12 [1]: short light elements would spin
+    end-on into a wall and tunnel through it, and the stiff rotary springs need the inertia to be stable."""
+    shaft_bending_stiffness_uN_mm2: float = Field(default=1.0e6, gt=0, le=1e10)
     """Bending stiffness EI of the shaft [uN mm^2]; a joint between elements of length l gets EI / l."""
-    tip_bending_stiffness_uN_mm2: float = Field(default=5.0e4, gt=0, le=1e10)
+    tip_bending_stiffness_uN_mm2: float = Field(default=1.0e5, gt=0, le=1e10)
     """Bending stiffness EI of the J-tip [uN mm^2]; softer than the shaft like a real floppy tip."""
     bending_damping_ratio: float = Field(default=0.5, ge=0, le=10)
     """Damping of each rotary spring as a fraction of its element pair's critical damping [1]."""
-    wall_friction: float = Field(default=0.1, ge=0, le=2)
+    wall_friction: float = Field(default=0.2, ge=0, le=2)
     """Coulomb friction coefficient between wire and wall [1] (wall shapes have friction 1)."""
     drive_max_force_uN: float = Field(default=1.0e4, gt=0, le=1e8)
     """Largest axial force the base drive exerts on the wire [uN]; beyond it the drive slips."""

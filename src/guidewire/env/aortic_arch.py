@@ -115,6 +115,8 @@ class AorticArchEnv(gym.Env):
         super().reset(seed=seed)
         self.sim.reset()
         self.target = self.arch.sample_target(self.np_random)
+        if options and options.get("target_mm") is not None:
+            self.target = np.asarray(options["target_mm"], dtype=float).reshape(2)
         self._target_closest = self.arch.centerlines.closest(self.target)
         tip = self.sim.tip_position.copy()
         self._last_tip = tip

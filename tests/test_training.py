@@ -1,0 +1,110 @@
+"""The train stages through real DVC on tiny params: outputs, determinism, parallel workers, resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import dvc, make_project, pipeline_env
+
+TINY = {
+    "sac": {"net_arch": [32, 32], "batch_size": 32, "buffer_size": 5000, "learning_starts": 100},
+    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3},
+    "evaluate": {"episodes": 4, "rerun_episodes": 2},
+}
+CURVE_HEADER = ["step", "success_rate", "mean_reward", "mean_episode_steps", "mean_contact_force_mN"]
+
+
+def _curve(project: Path, controller: str) -> list[dict[str, str]]:
+    with open(project / f"reports/curves/{controller}.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def _train_both(project: Path) -> None:
+    dvc(project, "repro", "train@baseline", "train@quality")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    project = make_project(tmp_path_factory.mktemp("trained"), TINY)
+    _train_both(project)
+    return project
+
+
+def test_train_stages_write_every_output(trained: Path):
+    for controller in ("baseline", "quality"):
+        model_dir = trained / "data/models" / controller
+        assert (model_dir / "best.zip").stat().st_size > 1000
+        assert "params" in (model_dir / "config.yml").read_text()
+        rows = _curve(trained, controller)
+        assert list(rows[0]) == CURVE_HEADER
+        assert [int(r["step"]) for r in rows] == [200, 400, 600]
+        for r in rows:
+            assert 0.0 <= float(r["success_rate"]) <= 1.0
+            assert 1 <= float(r["mean_episode_steps"]) <= 200
+        metrics = json.loads((trained / f"reports/metrics/train_{controller}.json").read_text())
+        assert set(metrics) == {"best_success_rate", "best_step", "final_success_rate", "wall_time_s", "env_steps_per_s"}
+        assert metrics["best_step"] in (200, 400, 600)
+        assert metrics["best_success_rate"] == max(float(r["success_rate"]) for r in rows)
+        assert metrics["env_steps_per_s"] > 0
+    shown = dvc(trained, "metrics", "show").stdout
+    assert "train_baseline.json" in shown and "best_success_rate" in shown
+
+
+def test_both_controllers_trained_in_parallel(trained: Path):
+    """The first stage started the second controller's worker: their runs overlap in time."""
+    logs = {c: (trained / "data/train_runs" / c / "worker.log").stat() for c in ("baseline", "quality")}
+    done = {c: (trained / "data/train_runs" / c / "done.json").stat().st_mtime for c in ("baseline", "quality")}
+    started = {c: (trained / "data/train_runs" / c / "key.txt").stat().st_mtime for c in ("baseline", "quality")}
+    assert started["quality"] < done["baseline"], "quality started only after baseline finished"
+    assert all(s.st_size > 0 for s in logs.values())
+
+
+def test_same_seed_same_curve(trained: Path, tmp_path: Path):
+    again = make_project(tmp_path, TINY)
+    _train_both(again)
+    for controller in ("baseline", "quality"):
+        assert (again / f"reports/curves/{controller}.csv").read_bytes() == \
+            (trained / f"reports/curves/{controller}.csv").read_bytes()
+
+
+def test_interrupted_training_resumes_from_its_checkpoint(tmp_path: Path):
+    longer = {**TINY, "train": {"total_steps": 1000, "eval_freq": 200, "eval_episodes": 3, "parallel": False}}
+    project = make_project(tmp_path, longer)
+    dvc(project, "repro", "geometry")
+    workdir = project / "data/train_runs/baseline"
+    stage = subprocess.Popen(
+        [sys.executable, "pipeline/train.py", "--controller", "baseline", "--params", "params.yaml",
+         "--arch", "data/geometry/arch.json", "--model-dir", "data/models/baseline",
+         "--curve", "reports/curves/baseline.csv", "--metrics", "reports/metrics/train_baseline.json"],
+        cwd=project, env=pipeline_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    state = workdir / "checkpoint/state.json"
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if state.exists() and json.loads(state.read_text())["step"] >= 400:
+            break
+        time.sleep(0.2)
+    checkpointed = json.loads(state.read_text())
+    worker_pid = json.loads((workdir / "worker.json").read_text())["pid"]
+    os.kill(worker_pid, signal.SIGKILL)  # a killed process, mid-run
+    stage.wait(timeout=60)
+    assert stage.returncode != 0
+    assert not (workdir / "done.json").exists()
+
+    dvc(project, "repro", "train@baseline")
+    rows = _curve(project, "baseline")
+    assert [int(r["step"]) for r in rows] == [200, 400, 600, 800, 1000]
+    # The rows from before the interruption are kept exactly: the run continued, it did not start over.
+    for before, after in zip(checkpointed["rows"], rows):
+        assert float(after["success_rate"]) == pytest.approx(before["success_rate"])
+        assert float(after["mean_reward"]) == pytest.approx(before["mean_reward"], abs=1e-6)
+    log = (workdir / "worker.log").read_text()
+    assert log.count("train baseline") >= 2
