@@ -1,0 +1,321 @@
+"""Rollout logs as MCAP files: a deterministic writer and a reader that checks what it reads.
+
+Topics (all JSON-encoded, schema encoding ``jsonschema``):
+
+| topic | schema | one message per | content |
+|---|---|---|---|
+| `/rollout/steps` | `guidewire.rollout.Step` | episode and step | one row of the steps table (every column of :data:`~guidewire.recording.schema.STEP_SCHEMA`), for Foxglove's Plot panel (`/rollout/steps.contact_force_uN`) |
+| `/rollout/episodes` | `guidewire.rollout.Episode` | episode | one row of the episodes table, at the time of the episode's last step |
+| `/scene` | `foxglove.SceneUpdate` | episode and step | the wire (line strip), tip (sphere), contacts (spheres sized by force), and at step 0 the target (sphere of the target threshold's diameter); before the first step, once, the walls and centerlines (line strips) and the valve region (red triangles), lifetime 0 = forever |
+
+The metadata record ``guidewire`` holds the per-file fields (schema version, controller, model hash,
+code version, params). Log times come from the simulation, never from the wall clock: an episode's
+step at simulated time t is logged at ``offset + t``, and each episode's offset is the previous one's
+end plus :data:`EPISODE_GAP_NS`. Messages are compact JSON (orjson: keys in schema order, shortest
+round-trip floats). With a fixed library string, chunk size and zstd compression, the same rollout
+gives the same bytes.
+
+The writer writes to a hidden ``.<name>.<pid>.tmp`` beside the target and renames it into place on
+``close``; an exception removes it, and a crash leaves at most that hidden file, never a half-written
+``.mcap``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+import numpy as np
+import orjson
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+import guidewire
+from guidewire.config import ConfigError, Params, to_plain
+from guidewire.geometry import Arch
+from guidewire.recording import foxglove as fg
+from guidewire.recording import scene as sc
+from guidewire.recording.rollout import EpisodeRecord
+from guidewire.recording.schema import (
+    EPISODE_SCHEMA,
+    METADATA_NAME,
+    SCHEMA_VERSION,
+    STEP_SCHEMA,
+    Rollout,
+    episodes_frame,
+    json_schema,
+    steps_frame,
+)
+
+STEPS_TOPIC = "/rollout/steps"
+EPISODES_TOPIC = "/rollout/episodes"
+SCENE_TOPIC = "/scene"
+STEP_SCHEMA_NAME = "guidewire.rollout.Step"
+EPISODE_SCHEMA_NAME = "guidewire.rollout.Episode"
+LIBRARY = f"guidewire.recording ({SCHEMA_VERSION})"
+"""Fixed header library string (the mcap default names the mcap version)."""
+PROFILE = ""
+"""No ROS profile: plain JSON channels."""
+EPISODE_GAP_NS = 1_000_000_000
+"""Log-time gap between two episodes [ns], so that a timeline shows where one ends."""
+CHUNK_SIZE_BYTES = 4 * 1024 * 1024
+
+
+def _json(obj: Any) -> bytes:
+    """Deterministic compact JSON: insertion-ordered keys, shortest round-trip floats (orjson, ten times
+    faster than ``json`` on the per-step messages); non-finite values are recorded as null upstream."""
+    return orjson.dumps(obj)
+
+
+def temporary_path(path: Path) -> Path:
+    """A hidden sibling of ``path`` to write first and rename over it (unique per process)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex sha256 of a file (the model checkpoint's hash for the metadata)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def file_metadata(arch: Arch, params: Params | Mapping[str, Any] | None, controller: str,
+                  model_sha256: str, code_version: str | None) -> dict[str, str]:
+    """The ``guidewire`` metadata record: every per-file field as a string."""
+    plain = to_plain(params) if isinstance(params, Params) else dict(params or {})
+    return {
+        "schema": SCHEMA_VERSION,
+        "controller": controller,
+        "model_sha256": model_sha256,
+        "code_version": guidewire.__version__ if code_version is None else code_version,
+        "env_id": guidewire.ENV_ID,
+        "params": json.dumps(plain, sort_keys=True, separators=(",", ":")),
+        "arch_sha256": hashlib.sha256(arch.to_json().encode()).hexdigest(),
+    }
+
+
+# ---------------------------------------------------------------------------------------------- scene
+_WIRE, _TIP, _TARGET, _CONTACT = (fg.color(c) for c in (sc.WIRE_RGBA, sc.TIP_RGBA, sc.TARGET_RGBA, sc.CONTACT_RGBA))
+
+
+def static_scene_update(arch: Arch) -> dict[str, Any]:
+    """The SceneUpdate with the arch: walls, centerlines, valve region (filled), at time 0, forever."""
+    s = sc.static_scene(arch)
+
+    def strip(xy: np.ndarray, width_mm: float, rgba: tuple[float, float, float, float]) -> dict[str, Any]:
+        return fg.line_strip(xy[:, 0].tolist(), xy[:, 1].tolist(), width_mm, fg.color(rgba))
+
+    walls = [strip(w, sc.WALL_WIDTH_MM, sc.WALL_RGBA) for w in s.walls]
+    centerlines = [strip(c, sc.CENTERLINE_WIDTH_MM, sc.CENTERLINE_RGBA) for c in s.centerlines]
+    valve = fg.triangle_list(s.valve_triangles, fg.color(sc.VALVE_RGBA))
+    return {"deletions": [], "entities": [
+        fg.entity("walls", 0, lines=walls),
+        fg.entity("valve_region", 0, triangles=[valve], lines=[strip(s.valve, 0.2, sc.VALVE_RGBA)]),
+        fg.entity("centerlines", 0, lines=centerlines),
+    ]}
+
+
+def step_scene_update(row: Mapping[str, Any], time_ns: int, wire_width_mm: float,
+                      target_diameter_mm: float) -> dict[str, Any]:
+    """The SceneUpdate of one step row: wire, tip, contacts; at step 0 also the episode's target."""
+    contacts = []
+    if row["contact_uN"]:  # null at step 0, empty without contact
+        diameters = (2.0 * sc.contact_radius_mm(np.asarray(row["contact_uN"], dtype=float))).tolist()
+        xy = zip(row["contact_x_mm"], row["contact_y_mm"], diameters)
+        contacts = [fg.sphere(x, y, d, _CONTACT) for x, y, d in xy]
+    entities = [
+        fg.entity("wire", time_ns, lines=[fg.line_strip(row["wire_x_mm"], row["wire_y_mm"], wire_width_mm, _WIRE)]),
+        fg.entity("tip", time_ns, spheres=[fg.sphere(row["tip_x_mm"], row["tip_y_mm"], sc.TIP_DIAMETER_MM, _TIP)]),
+        fg.entity("contacts", time_ns, spheres=contacts),
+    ]
+    if row["step"] == 0:
+        target = fg.sphere(row["target_x_mm"], row["target_y_mm"], target_diameter_mm, _TARGET)
+        entities.append(fg.entity("target", time_ns, spheres=[target]))
+    return {"deletions": [], "entities": entities}
+
+
+# ---------------------------------------------------------------------------------------------- writer
+class McapRolloutWriter:
+    """Writes rollout episodes to an MCAP file; use as a context manager, or call :meth:`close`.
+
+    :param path: the ``.mcap`` to write (replaced on success only).
+    :param arch: the arch of the env (drawn once in ``/scene``; its hash goes to the metadata).
+    :param params: the resolved params (a :class:`~guidewire.config.Params` or plain mapping).
+    :param controller: the controller's name (``baseline``, ``quality``, ...).
+    :param model_sha256: hex sha256 of the model file (:func:`file_sha256`), empty if none.
+    :param code_version: version string of the code; default the package version.
+    :param target_threshold_mm: success radius, drawn as the target's size [mm]; default from params.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        arch: Arch,
+        params: Params | Mapping[str, Any] | None = None,
+        controller: str = "",
+        model_sha256: str = "",
+        code_version: str | None = None,
+        target_threshold_mm: float | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = temporary_path(self.path)
+        self._file: IO[bytes] | None = self._tmp.open("wb")
+        self._wire_width_mm = params.sim.wire_diameter_mm if isinstance(params, Params) else 0.9
+        if target_threshold_mm is None:
+            target_threshold_mm = params.env.target_threshold_mm if isinstance(params, Params) else 5.0
+        self._target_diameter_mm = 2.0 * target_threshold_mm
+        self._offset_ns = 0
+        self._sequence: dict[int, int] = {}
+        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._channels = self._register_channels()
+        self._writer.add_metadata(METADATA_NAME, file_metadata(arch, params, controller, model_sha256, code_version))
+        self._add(SCENE_TOPIC, 0, static_scene_update(arch))
+
+    def _register_channels(self) -> dict[str, int]:
+        schemas = {
+            STEPS_TOPIC: (STEP_SCHEMA_NAME, json_schema(STEP_SCHEMA, STEP_SCHEMA_NAME)),
+            EPISODES_TOPIC: (EPISODE_SCHEMA_NAME, json_schema(EPISODE_SCHEMA, EPISODE_SCHEMA_NAME)),
+            SCENE_TOPIC: (fg.SCHEMA_NAME, fg.scene_update_schema()),
+        }
+        channels = {}
+        for topic, (name, schema) in schemas.items():
+            schema_id = self._writer.register_schema(name=name, encoding="jsonschema", data=_json(schema))
+            channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
+        return channels
+
+    def _add(self, topic: str, time_ns: int, message: Any) -> None:
+        channel = self._channels[topic]
+        sequence = self._sequence.get(channel, 0)
+        self._sequence[channel] = sequence + 1
+        self._writer.add_message(channel_id=channel, log_time=time_ns, publish_time=time_ns, data=_json(message),
+                                 sequence=sequence)
+
+    def write_episode(self, record: EpisodeRecord) -> None:
+        """Append one finished episode: its step rows and scene updates, then its episode row."""
+        if self._file is None:
+            raise RuntimeError(f"{self.path}: writer is closed")
+        time_ns = self._offset_ns
+        for row in record.steps:
+            time_ns = self._offset_ns + round((row["sim_time_s"] or 0.0) * 1e9)
+            self._add(STEPS_TOPIC, time_ns, row)
+            self._add(SCENE_TOPIC, time_ns, step_scene_update(row, time_ns, self._wire_width_mm,
+                                                              self._target_diameter_mm))
+        self._add(EPISODES_TOPIC, time_ns, record.episode)
+        self._offset_ns = time_ns + EPISODE_GAP_NS
+
+    def close(self) -> None:
+        """Finish the file (summary, footer) and move it into place."""
+        if self._file is None:
+            return
+        self._writer.finish()
+        self._file.close()
+        self._file = None
+        os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        """Drop the temporary file; the target path is left as it was."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> McapRolloutWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+# ---------------------------------------------------------------------------------------------- reader
+def _messages(reader: Any, topic: str) -> Iterator[dict[str, Any]]:
+    for _schema, _channel, message in reader.iter_messages(topics=[topic], log_time_order=False):
+        yield orjson.loads(message.data)
+
+
+def _check_rows(path: Path, rows: list[dict[str, Any]], columns: list[str], topic: str) -> None:
+    if rows and list(rows[0]) != columns:
+        raise ConfigError(f"{path}: {topic} messages do not have the {SCHEMA_VERSION} columns")
+
+
+def _check_counts(path: Path, rollout: Rollout) -> None:
+    """Every episode row has its T + 1 step rows: a file cut or patched by hand is caught here."""
+    counts = rollout.steps.group_by("episode").len().sort("episode")
+    expected = rollout.episodes.select("episode", (rollout.episodes["steps"] + 1).alias("len")).sort("episode")
+    if counts["episode"].to_list() != expected["episode"].to_list() or \
+            counts["len"].cast(int).to_list() != expected["len"].cast(int).to_list():
+        raise ConfigError(f"{path}: step rows do not match the episode rows (an incomplete rollout log)")
+
+
+def _read(path: Path) -> Rollout:
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        reader.get_header()
+        summary = reader.get_summary()
+        if summary is None:
+            raise ConfigError(f"{path}: MCAP file has no summary (not written by the rollout writer)")
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        topics = sorted(c.topic for c in summary.channels.values())
+        if METADATA_NAME not in metadata:
+            raise ConfigError(f"{path}: not a guidewire rollout log (no '{METADATA_NAME}' metadata record; "
+                              f"topics: {', '.join(topics) or 'none'})")
+        found = metadata[METADATA_NAME].get("schema")
+        if found != SCHEMA_VERSION:
+            raise ConfigError(f"{path}: rollout schema is {found!r}, this code reads {SCHEMA_VERSION!r}")
+        missing = {STEPS_TOPIC, EPISODES_TOPIC} - set(topics)
+        if missing:
+            raise ConfigError(f"{path}: rollout log without the topic(s) {', '.join(sorted(missing))}")
+        step_rows = list(_messages(reader, STEPS_TOPIC))
+        episode_rows = list(_messages(reader, EPISODES_TOPIC))
+    _check_rows(path, step_rows, list(STEP_SCHEMA), STEPS_TOPIC)
+    _check_rows(path, episode_rows, list(EPISODE_SCHEMA), EPISODES_TOPIC)
+    rollout = Rollout(steps_frame(step_rows), episodes_frame(episode_rows), metadata[METADATA_NAME])
+    _check_counts(path, rollout)
+    return rollout
+
+
+def read_rollout(path: str | Path) -> Rollout:
+    """Read a rollout log written by :class:`McapRolloutWriter`.
+
+    :param path: the ``.mcap`` file.
+    :returns: the steps and episodes tables and the ``guidewire`` metadata.
+    :raises ConfigError: one message naming the file if it is missing, truncated, not an MCAP file, not
+        a rollout log, or of another schema version.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: file not found")
+    if not path.is_file():
+        raise ConfigError(f"{path}: not a file")
+    try:
+        return _read(path)
+    except ConfigError:
+        raise
+    except Exception as exc:  # the mcap reader raises many kinds for a cut or foreign file
+        reason = str(exc) or type(exc).__name__
+        raise ConfigError(f"{path}: not a complete MCAP rollout log ({reason})") from None
+
+
+__all__ = [
+    "EPISODES_TOPIC",
+    "EPISODE_GAP_NS",
+    "McapRolloutWriter",
+    "SCENE_TOPIC",
+    "STEPS_TOPIC",
+    "file_metadata",
+    "file_sha256",
+    "read_rollout",
+]
