@@ -47,3 +47,51 @@ stages:
             cache: false
             x: step
             y: success_rate
+
+  evaluate:
+    foreach: ${controllers}
+    do:
+      cmd: >-
+        python pipeline/evaluate.py --controller ${key} --params params.yaml --arch data/geometry/arch.json
+        --model data/models/${key}/best.zip --mcap data/rollouts/${key}.mcap --rrd data/rollouts/${key}.rrd
+      deps:
+        - pipeline/evaluate.py
+        - pipeline/_cli.py
+        - data/geometry/arch.json
+        - data/models/${key}
+        - src/guidewire/config.py
+        - src/guidewire/rewards.py
+        - src/guidewire/env
+        - src/guidewire/sim
+        - src/guidewire/recording
+      params:
+        - seed
+        - sim
+        - env
+        - evaluate
+        - controllers.${key}
+      outs:
+        - data/rollouts/${key}.mcap
+        - data/rollouts/${key}.rrd
+
+  evaluate_heuristic:
+    cmd: >-
+      python pipeline/evaluate.py --controller heuristic --params params.yaml --arch data/geometry/arch.json
+      --mcap data/rollouts/heuristic.mcap --rrd data/rollouts/heuristic.rrd
+    deps:
+      - pipeline/evaluate.py
+      - pipeline/_cli.py
+      - data/geometry/arch.json
+      - src/guidewire/config.py
+      - src/guidewire/rewards.py
+      - src/guidewire/env
+      - src/guidewire/sim
+      - src/guidewire/recording
+    params:
+      - seed
+      - sim
+      - env
+      - evaluate
+    outs:
+      - data/rollouts/heuristic.mcap
+      - data/rollouts/heuristic.rrd

@@ -34,6 +34,13 @@ def arches(params: Params) -> dict[int | None, Arch]:
     return {seed: build_arch(params.geometry, variation_seed=seed) for seed in (None, *VARIANT_SEEDS)}
 
 
+TINY = {
+    "sac": {"net_arch": [32, 32], "batch_size": 32, "buffer_size": 5000, "learning_starts": 100},
+    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3},
+    "evaluate": {"episodes": 4, "rerun_episodes": 2},
+}
+"""Params small enough that the whole pipeline runs in about a minute."""
+
 PIPELINE_FILES = ("dvc.yaml", "params.yaml", ".gitignore", "pipeline", "src")
 
 
@@ -81,3 +88,11 @@ def make_project(tmp_path: Path, params_update: dict | None = None) -> Path:
 def project(tmp_path: Path) -> Path:
     """The pipeline with the default params, in a throwaway repository."""
     return make_project(tmp_path)
+
+
+@pytest.fixture(scope="session")
+def tiny_pipeline(tmp_path_factory) -> Path:
+    """The whole pipeline (``dvc repro``) run once on TINY params in a throwaway repository."""
+    project = make_project(tmp_path_factory.mktemp("tiny_pipeline"), TINY)
+    dvc(project, "repro")
+    return project

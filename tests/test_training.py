@@ -13,13 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import dvc, make_project, pipeline_env
+from conftest import TINY, dvc, make_project, pipeline_env
 
-TINY = {
-    "sac": {"net_arch": [32, 32], "batch_size": 32, "buffer_size": 5000, "learning_starts": 100},
-    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3},
-    "evaluate": {"episodes": 4, "rerun_episodes": 2},
-}
 CURVE_HEADER = ["step", "success_rate", "mean_reward", "mean_episode_steps", "mean_contact_force_mN"]
 
 
@@ -32,14 +27,8 @@ def _train_both(project: Path) -> None:
     dvc(project, "repro", "train@baseline", "train@quality")
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory) -> Path:
-    project = make_project(tmp_path_factory.mktemp("trained"), TINY)
-    _train_both(project)
-    return project
-
-
-def test_train_stages_write_every_output(trained: Path):
+def test_train_stages_write_every_output(tiny_pipeline: Path):
+    trained = tiny_pipeline
     for controller in ("baseline", "quality"):
         model_dir = trained / "data/models" / controller
         assert (model_dir / "best.zip").stat().st_size > 1000
@@ -59,8 +48,9 @@ def test_train_stages_write_every_output(trained: Path):
     assert "train_baseline.json" in shown and "best_success_rate" in shown
 
 
-def test_both_controllers_trained_in_parallel(trained: Path):
+def test_both_controllers_trained_in_parallel(tiny_pipeline: Path):
     """The first stage started the second controller's worker: their runs overlap in time."""
+    trained = tiny_pipeline
     logs = {c: (trained / "data/train_runs" / c / "worker.log").stat() for c in ("baseline", "quality")}
     done = {c: (trained / "data/train_runs" / c / "done.json").stat().st_mtime for c in ("baseline", "quality")}
     started = {c: (trained / "data/train_runs" / c / "key.txt").stat().st_mtime for c in ("baseline", "quality")}
@@ -68,12 +58,12 @@ def test_both_controllers_trained_in_parallel(trained: Path):
     assert all(s.st_size > 0 for s in logs.values())
 
 
-def test_same_seed_same_curve(trained: Path, tmp_path: Path):
+def test_same_seed_same_curve(tiny_pipeline: Path, tmp_path: Path):
     again = make_project(tmp_path, TINY)
     _train_both(again)
     for controller in ("baseline", "quality"):
         assert (again / f"reports/curves/{controller}.csv").read_bytes() == \
-            (trained / f"reports/curves/{controller}.csv").read_bytes()
+            (tiny_pipeline / f"reports/curves/{controller}.csv").read_bytes()
 
 
 def test_interrupted_training_resumes_from_its_checkpoint(tmp_path: Path):

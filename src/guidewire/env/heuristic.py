@@ -15,6 +15,8 @@ It proves that every part of the target region is reachable in the simulation an
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from guidewire.env.aortic_arch import AorticArchEnv
@@ -121,3 +123,20 @@ class HeuristicController:
 def _cross(a: np.ndarray, b: np.ndarray) -> float:
     """z component of the 2D cross product: > 0 when b points counter-clockwise of a."""
     return float(a[0] * b[1] - a[1] * b[0])
+
+
+def heuristic_policy(env) -> Callable[[np.ndarray], np.ndarray]:
+    """``policy(observation) -> action`` driving ``env`` with a :class:`HeuristicController`.
+
+    A new controller is planned whenever the simulation is at time zero, i.e. right after each reset, so
+    the policy can be handed to any episode runner that only passes observations.
+    """
+    unwrapped = env.unwrapped
+    current: list[HeuristicController] = []
+
+    def policy(_observation: np.ndarray) -> np.ndarray:
+        if not current or unwrapped.sim.sim_time_s == 0.0:
+            current[:] = [HeuristicController(unwrapped)]
+        return current[0].act()
+
+    return policy

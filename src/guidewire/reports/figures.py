@@ -2,19 +2,28 @@
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import polars as pl  # noqa: E402
 import shapely  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 from shapely.geometry import Polygon  # noqa: E402
 
+from guidewire.config import ConfigError  # noqa: E402
 from guidewire.geometry import Arch  # noqa: E402
+from guidewire.recording.schema import Rollout  # noqa: E402
+from guidewire.reports.curves import read_curve  # noqa: E402
 
 WALL_COLOUR = "#222222"
 LUMEN_COLOUR = "#f4efe6"
@@ -84,3 +93,171 @@ def plot_arch(arch: Arch, path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, metadata=PNG_METADATA)
     plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------- Fig. 2, Fig. 3
+CONTROLLER_COLOURS = ("#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+"""Controllers in the given order; none of the arch's colours (centerlines blue, target green, valve red)."""
+FORCE_RADIUS_MIN_PT = 1.5
+"""Circle radius of a step without wall contact [pt]: every step stays visible."""
+FORCE_RADIUS_MAX_PT = 14.0
+"""Circle radius at the force scale's top value [pt]; radius grows linearly with the force."""
+TARGET_MATCH_MM = 1e-6
+"""Logs of the same seeds give the same target; anything farther apart is another episode [mm]."""
+
+
+def _controller_colour(index: int) -> str:
+    return CONTROLLER_COLOURS[index % len(CONTROLLER_COLOURS)]
+
+
+def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: str | Path) -> None:
+    """Fig. 2: success rate over training steps for each controller, and the mean contact force below it
+    when every curve has ``mean_contact_force_mN``. The best evaluation of each curve is marked.
+
+    :param curves: ``{controller: learning-curve CSV path or frame}`` (:func:`guidewire.reports.curves.read_curve`).
+    :param path: the PNG to write.
+    """
+    frames = {name: read_curve(source) for name, source in curves.items()}
+    with_force = bool(frames) and all("mean_contact_force_mN" in f.columns for f in frames.values())
+    fig, axes = plt.subplots(2 if with_force else 1, 1, figsize=(7.0, 6.5 if with_force else 4.2), dpi=120,
+                             sharex=True, squeeze=False, layout="constrained")
+    success_ax = axes[0, 0]
+    for k, (name, frame) in enumerate(frames.items()):
+        colour = _controller_colour(k)
+        steps, success = frame["step"].to_numpy(), 100.0 * frame["success_rate"].to_numpy()
+        success_ax.plot(steps, success, color=colour, lw=1.6, marker="o", ms=3, label=name)
+        if len(steps):
+            best = int(np.argmax(success))  # the first of equal maxima, as checkpoint selection does
+            success_ax.scatter(steps[best], success[best], s=90, marker="*", color=colour, zorder=5,
+                               edgecolor="black", linewidth=0.5,
+                               label=f"{name} best: {success[best]:.1f}% at step {steps[best]:,}")
+        if with_force:
+            axes[1, 0].plot(steps, frame["mean_contact_force_mN"].to_numpy(), color=colour, lw=1.4, marker="o",
+                            ms=3, label=name)
+    success_ax.set_ylabel("success rate [%]")
+    success_ax.set_ylim(-2, 102)
+    success_ax.set_title("Success rate during training (deterministic evaluation episodes)")
+    success_ax.legend(loc="lower right", fontsize=8)
+    if with_force:
+        axes[1, 0].set_ylabel("mean contact force [mN]")
+        axes[1, 0].set_ylim(bottom=0)
+        axes[1, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("training steps")
+    for ax in axes[:, 0]:
+        ax.grid(alpha=0.3)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
+    fig.savefig(path, metadata=PNG_METADATA)
+    plt.close(fig)
+
+
+def _target(rollout: Rollout, episode: int) -> tuple[float, float]:
+    row = rollout.episodes.filter(pl.col("episode") == episode).row(0, named=True)
+    return row["target_x_mm"], row["target_y_mm"]
+
+
+def choose_episode(named_rollouts: Mapping[str, Rollout], episode: int | None = None) -> int:
+    """The episode to draw: ``episode`` if given, else the first index in which every controller succeeded
+    (else the first index all logs have). Checks that the logs agree on that episode's target.
+
+    :raises ConfigError: no logs, no common episode, or the chosen episode's targets differ.
+    """
+    if not named_rollouts:
+        raise ConfigError("no rollout logs to draw")
+    common = set.intersection(*(set(r.episodes["episode"].to_list()) for r in named_rollouts.values()))
+    if not common:
+        raise ConfigError("the rollout logs have no episode index in common")
+    if episode is not None:
+        if episode not in common:
+            raise ConfigError(f"episode {episode} is not in every rollout log (common: 0..{max(common)})")
+        chosen = episode
+    else:
+        succeeded = set.intersection(*(set(r.episodes.filter(pl.col("success"))["episode"].to_list())
+                                       for r in named_rollouts.values()))
+        chosen = min(succeeded & common) if succeeded & common else min(common)
+    targets = {name: _target(r, chosen) for name, r in named_rollouts.items()}
+    first = next(iter(targets.values()))
+    if any(np.hypot(t[0] - first[0], t[1] - first[1]) > TARGET_MATCH_MM for t in targets.values()):
+        listed = ", ".join(f"{n} ({t[0]:.2f}, {t[1]:.2f})" for n, t in targets.items())
+        raise ConfigError(f"episode {chosen} has different targets in the logs: {listed}; "
+                          "the logs were not made on the same seeds")
+    return chosen
+
+
+def _nice_top(x: float) -> float:
+    """The smallest 1, 2 or 5 times a power of ten that is >= ``x`` (> 0)."""
+    power = 10.0 ** np.floor(np.log10(x))
+    return float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * (1 - 1e-12)))
+
+
+def _force_radius_pt(force_mN: np.ndarray, top_mN: float) -> np.ndarray:
+    return FORCE_RADIUS_MIN_PT + (FORCE_RADIUS_MAX_PT - FORCE_RADIUS_MIN_PT) * np.clip(force_mN / top_mN, 0, None)
+
+
+def _target_threshold_mm(rollout: Rollout) -> float:
+    params = json.loads(rollout.metadata.get("params") or "{}")
+    return float((params.get("env") or {}).get("target_threshold_mm", 5.0))
+
+
+def plot_trajectories(arch: Arch, named_rollouts: Mapping[str, Rollout], path: str | Path,
+                      episode: int | None = None) -> int:
+    """Fig. 3: each controller's tip path in one episode, from the insertion point to the same target.
+
+    One panel per controller on the arch (:func:`draw_arch`); a circle at every step whose radius grows
+    linearly with the step's wall contact force (the same scale in every panel, shown in the legend).
+
+    :param arch: the arch the logs were made on.
+    :param named_rollouts: ``{controller: rollout}``, logs of the same evaluation seeds.
+    :param path: the PNG to write.
+    :param episode: the episode index; default :func:`choose_episode`'s choice.
+    :returns: the episode drawn.
+    """
+    chosen = choose_episode(named_rollouts, episode)
+    paths = {name: r.steps.filter(pl.col("episode") == chosen).sort("step") for name, r in named_rollouts.items()}
+    forces = {name: (s["contact_force_uN"].fill_null(0.0) / 1000.0).to_numpy() for name, s in paths.items()}
+    top = _nice_top(max(1.0, *(float(f.max(initial=0.0)) for f in forces.values())))
+    n = len(paths)
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.6, 7.6), dpi=120, squeeze=False, layout="constrained")
+    bounds = shapely.bounds(arch.lumen)
+    target = _target(next(iter(named_rollouts.values())), chosen)
+    threshold = _target_threshold_mm(next(iter(named_rollouts.values())))
+    for k, (ax, (name, steps)) in enumerate(zip(axes[0], paths.items())):
+        colour = _controller_colour(k)
+        draw_arch(ax, arch, labels=k == 0)
+        x, y = steps["tip_x_mm"].to_numpy(), steps["tip_y_mm"].to_numpy()
+        ax.plot(x, y, color=colour, lw=1.3, zorder=6)
+        radius = _force_radius_pt(forces[name], top)
+        ax.scatter(x[1:], y[1:], s=(2 * radius[1:]) ** 2, facecolors="none", edgecolors=colour, linewidths=0.9,
+                   alpha=0.85, zorder=7)
+        ax.add_patch(Circle(target, threshold, fill=False, ls=":", lw=1.0, color="black", zorder=7))
+        ax.scatter(*target, s=140, marker="*", color=TARGET_COLOUR, edgecolor="black", linewidth=0.6, zorder=8)
+        row = named_rollouts[name].episodes.filter(pl.col("episode") == chosen).row(0, named=True)
+        f = forces[name][1:]
+        outcome = "target reached" if row["success"] else "target missed"
+        ax.set_title(f"{name}: {row['steps']} steps, {outcome}\nwall force mean {f.mean() if len(f) else 0:.1f}, "
+                     f"max {f.max(initial=0.0):.1f} mN", fontsize=10)
+        ax.set_xlim(bounds[0] - 8, bounds[2] + 8)
+        ax.set_ylim(bounds[1] - 12, bounds[3] + 10)
+        if k > 0:
+            ax.set_ylabel("")
+    seed = next(iter(named_rollouts.values())).episodes.filter(pl.col("episode") == chosen)["seed"][0]
+    fig.suptitle(f"Tip paths to the same target (episode {chosen}, seed {seed})")
+    fig.legend(handles=_trajectory_legend(axes[0, 0], list(paths), top, threshold), loc="outside lower center",
+               ncol=4, fontsize=8, frameon=False)
+    fig.savefig(path, metadata=PNG_METADATA)
+    plt.close(fig)
+    return chosen
+
+
+def _trajectory_legend(ax: Axes, names: list[str], top_mN: float, threshold_mm: float) -> list[Any]:
+    """Controllers' paths, the force scale (circles of 0, 1/4, 1/2 and all of the scale's top value),
+    the target, and the arch's own labelled parts."""
+    handles: list[Any] = [Line2D([], [], color=_controller_colour(k), lw=1.3, label=f"{name} tip path")
+                          for k, name in enumerate(names)]
+    for force in (0.0, top_mN / 4, top_mN / 2, top_mN):
+        radius = float(_force_radius_pt(np.array([force]), top_mN)[0])
+        handles.append(Line2D([], [], ls="", marker="o", markersize=2 * radius, markerfacecolor="none",
+                              markeredgecolor="0.3", label=f"{force:g} mN contact force"))
+    handles.append(Line2D([], [], ls="", marker="*", markersize=11, color=TARGET_COLOUR, markeredgecolor="black",
+                          label=f"target (dotted: {threshold_mm:g} mm success radius)"))
+    arch_handles, _ = ax.get_legend_handles_labels()
+    return handles + arch_handles

@@ -1,0 +1,38 @@
+"""Learning curves (``reports/curves/<controller>.csv``): one row per periodic evaluation during training."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import polars as pl
+
+from guidewire.config import ConfigError
+
+CURVE_COLUMNS = ("step", "success_rate", "mean_reward", "mean_episode_steps", "mean_contact_force_mN")
+"""Columns written by the training stage; ``step`` and ``success_rate`` are required to plot Fig. 2."""
+REQUIRED_COLUMNS = ("step", "success_rate")
+
+
+def read_curve(source: str | Path | pl.DataFrame) -> pl.DataFrame:
+    """A learning curve sorted by ``step``, from a CSV path or an existing frame.
+
+    :raises ConfigError: the file is missing, not a CSV, or lacks ``step`` / ``success_rate``.
+    """
+    if isinstance(source, pl.DataFrame):
+        frame, name = source, "learning curve"
+    else:
+        path = Path(source)
+        name = str(path)
+        if not path.is_file():
+            raise ConfigError(f"{path}: file not found")
+        try:
+            frame = pl.read_csv(path)
+        except (pl.exceptions.PolarsError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{path}: not a learning-curve CSV ({str(exc).splitlines()[0]})") from None
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
+    if missing:
+        raise ConfigError(f"{name}: learning curve without the column(s) {', '.join(missing)}")
+    return frame.sort("step")
+
+
+__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "read_curve"]

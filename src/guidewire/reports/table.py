@@ -1,0 +1,174 @@
+"""The paper's Tab. 1 beside ours: Markdown for reading, CSV for tools; the same input gives the same text.
+
+Input is :func:`guidewire.criteria.criteria_json`'s dict (``{controller: criteria}``). Every controller
+present gets a column; ``baseline`` and ``quality`` are the paper's two and are compared with its values,
+any other (a ``heuristic``, a human) is an extra column without a paper value.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping
+from typing import Any
+
+from guidewire.criteria import CRITERIA, Criterion
+
+PAPER_EPISODES = 1000
+"""Episodes per controller behind the paper's Tab. 1 (Section 2.4)."""
+PAPER_TABLE1: dict[str, tuple[float, float]] = {
+    "success_rate": (0.963, 0.956),
+    "mean_contact_force_mN": (6.81, 4.83),
+    "max_contact_force_mN": (27.84, 15.83),
+    "path_length_ratio": (1.09, 0.98),
+    "std_translation_mm_s": (2.10, 1.58),
+    "n_withdrawals": (5.20, 13.59),
+    "withdrawal_distance_mm": (16.47, 8.50),
+    "navigation_time_s": (6.76, 7.07),
+    "forward_motion": (1.20, 1.01),
+    "centerline_distance_mm": (4.49, 4.76),
+}
+"""Tab. 1 of the paper: (baseline, quality), all-episode values; success rate as a fraction."""
+PAPER = "the paper's Tab. 1 (Quality-dependent Deep Learning for Safe Autonomous Guidewire Navigation, CDBME 2022)"
+BASELINE, QUALITY = "baseline", "quality"
+MISSING = "–"
+"""Shown where a value does not exist (no paper value, no withdrawals, too few values for a CI)."""
+CSV_DECIMALS = 6
+
+
+def relative_change(new: float | None, old: float | None) -> float | None:
+    """(new - old) / old [fraction], None if either is missing or ``old`` is 0."""
+    if new is None or old is None or old == 0:
+        return None
+    return (new - old) / old
+
+
+def _value(criteria: Mapping[str, Any], key: str) -> Any:
+    return criteria.get(key)
+
+
+def _number(criterion: Criterion, x: float | None) -> str:
+    if x is None:
+        return MISSING
+    return f"{100 * x:.1f}%" if criterion.key == "success_rate" else f"{x:.2f}"
+
+
+def _cell(criterion: Criterion, criteria: Mapping[str, Any]) -> str:
+    """Ours: ``mean ± CI half-width``; the success rate with its Wilson interval ``p% [lo, hi]``."""
+    mean = _value(criteria, criterion.key)
+    ci = _value(criteria, f"{criterion.key}_ci95")
+    if mean is None or ci is None:
+        return _number(criterion, mean)
+    if criterion.key == "success_rate":
+        return f"{100 * mean:.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+    return f"{mean:.2f} ± {(ci[1] - ci[0]) / 2:.2f}"
+
+
+def _percent(change: float | None) -> str:
+    return MISSING if change is None else f"{100 * change:+.0f}%"
+
+
+def _paper(criterion: Criterion) -> tuple[float | None, float | None]:
+    return PAPER_TABLE1.get(criterion.key, (None, None))
+
+
+def _our_change(criterion: Criterion, criteria: Mapping[str, Mapping[str, Any]]) -> float | None:
+    if BASELINE not in criteria or QUALITY not in criteria:
+        return None
+    return relative_change(_value(criteria[QUALITY], criterion.key), _value(criteria[BASELINE], criterion.key))
+
+
+def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _episode_counts(criteria: Mapping[str, Mapping[str, Any]]) -> str:
+    return "; ".join(f"{name}: {c['episodes']} episodes, {c['successful']['episodes']} successful"
+                     for name, c in criteria.items())
+
+
+def _sources_text(sources: Mapping[str, str] | None) -> str:
+    if not sources:
+        return ""
+    return " Ours computed from the rollout logs " + ", ".join(f"`{p}` ({n})" for n, p in sources.items()) + "."
+
+
+def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[str, str] | None = None,
+                    paper: bool = True) -> str:
+    """Tab. 1 as Markdown: a caption, the all-episode table and the same criteria over successful episodes.
+
+    :param criteria: ``{controller: compute_criteria(...)}``, in column order.
+    :param sources: ``{controller: log path}`` named in the caption.
+    :param paper: with the paper's columns and the relative changes (off for ``python -m guidewire score``).
+    """
+    names = list(criteria)
+    header = ["Metric"] + (["Paper baseline", "Paper quality"] if paper else []) + names
+    if paper:
+        header += ["Change quality vs baseline (ours)", "Change (paper)"]
+    rows = [["Episodes"] + ([str(PAPER_EPISODES)] * 2 if paper else [])
+            + [str(criteria[n]["episodes"]) for n in names] + ([MISSING, MISSING] if paper else [])]
+    for criterion in CRITERIA:
+        row = [criterion.label]
+        paper_base, paper_quality = _paper(criterion)
+        if paper:
+            row += [_number(criterion, paper_base), _number(criterion, paper_quality)]
+        row += [_cell(criterion, criteria[n]) for n in names]
+        if paper:
+            row += [_percent(_our_change(criterion, criteria)), _percent(relative_change(paper_quality, paper_base))]
+        rows.append(row)
+    caption = (f"**Table 1.** Navigation criteria over all evaluation episodes, failed ones included "
+               f"({_episode_counts(criteria)}).")
+    if paper:
+        caption += (f" Paper values from {PAPER}, over {PAPER_EPISODES} episodes per controller; the comparison "
+                    f"uses our all-episode figures. Change = (quality - baseline) / baseline.")
+    caption += (" Ours: mean ± half-width of the 95% confidence interval of the mean (normal approximation); "
+                "success rate with its 95% Wilson interval. Withdrawal distance, forward motion and centerline "
+                "distance are averaged over all their values, the others per episode and then over episodes "
+                "(definitions: `guidewire.criteria`)." + _sources_text(sources))
+    successful = [[criterion.label] + [_cell(criterion, criteria[n]["successful"]) for n in names]
+                  for criterion in CRITERIA if criterion.key != "success_rate"]
+    return "\n\n".join([
+        caption,
+        _markdown_table(header, rows),
+        "**Table 1b.** The same criteria over the successful episodes only (no paper values).",
+        _markdown_table(["Metric"] + names, successful),
+    ]) + "\n"
+
+
+def _csv_number(x: float | None) -> str:
+    return "" if x is None else repr(round(float(x), CSV_DECIMALS))
+
+
+def csv_columns(names: list[str]) -> list[str]:
+    """Columns of ``table1.csv``: fixed ones, then four per controller in the given order."""
+    columns = ["metric", "label", "paper_baseline", "paper_quality", "paper_change", "change"]
+    for name in names:
+        columns += [name, f"{name}_ci95_lo", f"{name}_ci95_hi", f"{name}_successful"]
+    return columns
+
+
+def table1_csv(criteria: Mapping[str, Mapping[str, Any]]) -> str:
+    """Tab. 1 as CSV: one row per metric (``episodes`` first), :func:`csv_columns`; changes as fractions."""
+    names = list(criteria)
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(csv_columns(names))
+    episodes = ["episodes", "Episodes", PAPER_EPISODES, PAPER_EPISODES, "", ""]
+    for n in names:
+        episodes += [criteria[n]["episodes"], "", "", criteria[n]["successful"]["episodes"]]
+    writer.writerow(episodes)
+    for criterion in CRITERIA:
+        paper_base, paper_quality = _paper(criterion)
+        row = [criterion.key, criterion.label, _csv_number(paper_base), _csv_number(paper_quality),
+               _csv_number(relative_change(paper_quality, paper_base)), _csv_number(_our_change(criterion, criteria))]
+        for n in names:
+            ci = criteria[n].get(f"{criterion.key}_ci95") or [None, None]
+            row += [_csv_number(criteria[n].get(criterion.key)), _csv_number(ci[0]), _csv_number(ci[1]),
+                    _csv_number(criteria[n]["successful"].get(criterion.key))]
+        writer.writerow(row)
+    return out.getvalue()
+
+
+__all__ = ["PAPER_TABLE1", "csv_columns", "relative_change", "table1_csv", "table1_markdown"]

@@ -1,0 +1,71 @@
+"""The evaluate stages on tiny params: MCAP logs of every step, rerun recordings, shared seeds."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import polars as pl
+import pytest
+
+from conftest import TINY, dvc
+from guidewire.recording import read_rollout, read_rrd_summary
+
+CONTROLLERS = ("baseline", "quality", "heuristic")
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def rollouts(tiny_pipeline: Path) -> dict:
+    return {c: read_rollout(tiny_pipeline / f"data/rollouts/{c}.mcap") for c in CONTROLLERS}
+
+
+def test_every_step_of_every_episode_is_logged(rollouts):
+    for name, rollout in rollouts.items():
+        episodes, steps = rollout.episodes, rollout.steps
+        assert len(episodes) == TINY["evaluate"]["episodes"], name
+        # T control steps plus the reset row per episode.
+        per_episode = steps.group_by("episode").len().sort("episode")
+        assert per_episode["len"].to_list() == (episodes.sort("episode")["steps"] + 1).to_list()
+        assert steps.filter(pl.col("step") > 0)["contact_force_uN"].null_count() == 0
+        assert rollout.metadata["controller"] == name
+
+
+def test_same_seeds_and_targets_for_every_controller_disjoint_from_selection(rollouts, params):
+    seeds = {name: r.episodes.sort("episode")["seed"].to_list() for name, r in rollouts.items()}
+    first = seeds["baseline"]
+    assert all(s == first for s in seeds.values())
+    assert first == [params.seed + params.evaluate.seed_offset + i for i in range(TINY["evaluate"]["episodes"])]
+    selection = range(params.seed + params.train.eval_seed_offset,
+                      params.seed + params.train.eval_seed_offset + TINY["train"]["eval_episodes"])
+    assert not set(first) & set(selection)
+    targets = {n: r.episodes.sort("episode").select("target_x_mm", "target_y_mm") for n, r in rollouts.items()}
+    for frame in targets.values():
+        assert frame.equals(targets["baseline"])
+
+
+def test_log_names_the_model_it_came_from(rollouts, tiny_pipeline):
+    for name in ("baseline", "quality"):
+        assert rollouts[name].metadata["model_sha256"] == _sha(tiny_pipeline / f"data/models/{name}/best.zip")
+    assert rollouts["heuristic"].metadata["model_sha256"] == ""
+
+
+def test_rerun_recordings_hold_the_first_episodes(tiny_pipeline, rollouts):
+    for name in CONTROLLERS:
+        summary = read_rrd_summary(tiny_pipeline / f"data/rollouts/{name}.rrd")
+        assert summary["blueprints"] == 1
+        assert {"step", "episode", "sim_time"} <= set(summary["timelines"])
+        recorded = TINY["evaluate"]["rerun_episodes"]
+        steps = rollouts[name].episodes.sort("episode")["steps"].to_list()[:recorded]
+        assert summary["entities"]["/rollout/tip"]["temporal"] == sum(t + 1 for t in steps)
+        assert summary["entities"]["/arch/walls"]["static"] >= 1
+
+
+def test_evaluation_is_byte_identical_when_rerun(tiny_pipeline):
+    path = tiny_pipeline / "data/rollouts/baseline.mcap"
+    before = _sha(path)
+    dvc(tiny_pipeline, "repro", "--force", "--single-item", "evaluate@baseline")
+    assert _sha(path) == before
