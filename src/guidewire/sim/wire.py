@@ -140,16 +140,23 @@ class WireSim:
     @property
     def tip_position(self) -> np.ndarray:
         """(2,) distal end of the wire [mm]."""
-        return self.wire_points[-1]
+        tip, half = self._bodies[0], self._lengths_mm[0] / 2
+        p, r = tip.position, tip.rotation_vector
+        return np.array([p.x + half * r.x, p.y + half * r.y])
 
     @property
     def wire_points(self) -> np.ndarray:
-        """(K, 2) the insertion point, then every joint from the base to the tip's end [mm]."""
-        ends = self._element_ends()
-        points = np.concatenate([ends[::-1, 0], ends[:1, 1]])  # proximal ends base->tip, then the tip end
-        if self._base_offset_mm() > 0:
-            points = np.concatenate([self.vessel.insertion_point[None, :], points])
-        return points
+        """(K, 2) the insertion point, then every joint from the base to the tip's end [mm].
+
+        Computed once per step (the env, the recorder and the controllers all read it).
+        """
+        if self._wire_points is None:
+            ends = self._element_ends()
+            points = np.concatenate([ends[::-1, 0], ends[:1, 1]])  # proximal ends base->tip, then the tip end
+            if self._base_offset_mm() > 0:
+                points = np.concatenate([self.vessel.insertion_point[None, :], points])
+            self._wire_points = points
+        return self._wire_points
 
     @property
     def inserted_length_mm(self) -> float:
@@ -196,6 +203,7 @@ class WireSim:
         self.failure = ""
         """Why the sim failed ('' while it has not): the reason behind ``StepResult.sim_error``."""
         self._contacts = ContactRecorder()
+        self._wire_points: np.ndarray | None = None
         self._add_pusher()
         self._lay_initial_wire()
 
@@ -207,6 +215,7 @@ class WireSim:
         if not (math.isfinite(v) and math.isfinite(w)):
             v, w = 0.0, 0.0
         dt = cfg.control_dt_s / cfg.substeps
+        self._wire_points = None
         self._contacts.start_step()
         if not self._failed:
             try:
