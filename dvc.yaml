@@ -95,3 +95,60 @@ stages:
     outs:
       - data/rollouts/heuristic.mcap
       - data/rollouts/heuristic.rrd
+
+  criteria:
+    cmd: >-
+      python pipeline/criteria.py --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
+      --log heuristic=data/rollouts/heuristic.mcap --metrics reports/criteria.json
+      --table-md reports/table1.md --table-csv reports/table1.csv
+    deps:
+      - pipeline/criteria.py
+      - pipeline/_cli.py
+      - src/guidewire/criteria.py
+      - src/guidewire/reports
+      - src/guidewire/recording
+      - data/rollouts/baseline.mcap
+      - data/rollouts/quality.mcap
+      - data/rollouts/heuristic.mcap
+    metrics:
+      - reports/criteria.json:
+          cache: false
+    outs:
+      - reports/table1.md:
+          cache: false
+      - reports/table1.csv:
+          cache: false
+
+  figures:
+    cmd: >-
+      python pipeline/figures.py --arch data/geometry/arch.json
+      --curve baseline=reports/curves/baseline.csv --curve quality=reports/curves/quality.csv
+      --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
+      --learning-curves reports/figures/learning_curves.png --trajectories reports/figures/trajectories.png
+    deps:
+      - pipeline/figures.py
+      - pipeline/_cli.py
+      - src/guidewire/reports
+      - src/guidewire/criteria.py
+      - src/guidewire/recording
+      - data/geometry/arch.json
+      - reports/curves/baseline.csv
+      - reports/curves/quality.csv
+      - data/rollouts/baseline.mcap
+      - data/rollouts/quality.mcap
+    outs:
+      - reports/figures/learning_curves.png:
+          cache: false
+      - reports/figures/trajectories.png:
+          cache: false
+
+plots:
+  - learning_curves:
+      template: linear
+      x: step
+      y:
+        reports/curves/baseline.csv: success_rate
+        reports/curves/quality.csv: success_rate
+      title: Success rate during training (paper Fig. 2)
+      x_label: environment steps
+      y_label: success rate

@@ -196,7 +196,10 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     denominator = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denominator
     half = z / denominator * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # At p = 0 or 1 a bound is exactly 0 or 1; rounding would leave it a hair off.
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def _float(x: Any) -> float | None:
@@ -253,7 +256,8 @@ def compute_criteria(rollout: Rollout) -> dict[str, Any]:
     succeeded = episodes.filter(pl.col("success"))
     result = _summary(episodes, steps, dt)
     result["control_dt_s"] = dt
-    result["successful"] = _summary(succeeded, steps.filter(pl.col("episode").is_in(succeeded["episode"])), dt)
+    succeeded_steps = steps.filter(pl.col("episode").is_in(succeeded["episode"].to_list()))
+    result["successful"] = _summary(succeeded, succeeded_steps, dt)
     return result
 
 

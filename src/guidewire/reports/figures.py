@@ -183,10 +183,10 @@ def choose_episode(named_rollouts: Mapping[str, Rollout], episode: int | None = 
     return chosen
 
 
-def _nice_top(x: float) -> float:
-    """The smallest 1, 2 or 5 times a power of ten that is >= ``x`` (> 0)."""
-    power = 10.0 ** np.floor(np.log10(x))
-    return float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * (1 - 1e-12)))
+def _scale_forces(top_mN: float) -> list[float]:
+    """Forces shown in the legend's scale [mN]: 0 and the largest three of 1, 2, 5 x 10^k up to ``top_mN``."""
+    nice = [m * 10.0**k for k in range(-2, 5) for m in (1.0, 2.0, 5.0)]
+    return [0.0, *[f for f in nice if f <= top_mN * (1 + 1e-9)][-3:]]
 
 
 def _force_radius_pt(force_mN: np.ndarray, top_mN: float) -> np.ndarray:
@@ -214,15 +214,19 @@ def plot_trajectories(arch: Arch, named_rollouts: Mapping[str, Rollout], path: s
     chosen = choose_episode(named_rollouts, episode)
     paths = {name: r.steps.filter(pl.col("episode") == chosen).sort("step") for name, r in named_rollouts.items()}
     forces = {name: (s["contact_force_uN"].fill_null(0.0) / 1000.0).to_numpy() for name, s in paths.items()}
-    top = _nice_top(max(1.0, *(float(f.max(initial=0.0)) for f in forces.values())))
+    top = max(1.0, *(float(f.max(initial=0.0)) for f in forces.values()))  # largest circle, every panel
     n = len(paths)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.6, 7.6), dpi=120, squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.6, 8.2), dpi=120, squeeze=False)
+    # Placed by hand: the layout engines misplace titles above equal-aspect axes.
+    fig.subplots_adjust(left=0.7 / (4.6 * n + 0.6), right=0.99, top=0.89, bottom=0.15, wspace=0.12)
     bounds = shapely.bounds(arch.lumen)
     target = _target(next(iter(named_rollouts.values())), chosen)
     threshold = _target_threshold_mm(next(iter(named_rollouts.values())))
     for k, (ax, (name, steps)) in enumerate(zip(axes[0], paths.items())):
         colour = _controller_colour(k)
         draw_arch(ax, arch, labels=k == 0)
+        for wire in (steps.row(0, named=True), steps.row(-1, named=True)):  # the path starts at the tip
+            ax.plot(wire["wire_x_mm"], wire["wire_y_mm"], color="0.45", lw=0.9, alpha=0.7, zorder=5)
         x, y = steps["tip_x_mm"].to_numpy(), steps["tip_y_mm"].to_numpy()
         ax.plot(x, y, color=colour, lw=1.3, zorder=6)
         radius = _force_radius_pt(forces[name], top)
@@ -241,22 +245,30 @@ def plot_trajectories(arch: Arch, named_rollouts: Mapping[str, Rollout], path: s
             ax.set_ylabel("")
     seed = next(iter(named_rollouts.values())).episodes.filter(pl.col("episode") == chosen)["seed"][0]
     fig.suptitle(f"Tip paths to the same target (episode {chosen}, seed {seed})")
-    fig.legend(handles=_trajectory_legend(axes[0, 0], list(paths), top, threshold), loc="outside lower center",
-               ncol=4, fontsize=8, frameon=False)
+    axes[0, -1].legend(handles=_force_legend(top), loc="center left", fontsize=8, labelspacing=1.3, borderpad=0.9,
+                       handlelength=3.0, title="contact force", title_fontsize=8, framealpha=0.9)
+    fig.legend(handles=_trajectory_legend(axes[0, 0], list(paths), threshold), loc="lower center",
+               bbox_to_anchor=(0.5, 0.0), ncol=4 if n > 1 else 2, fontsize=8, frameon=False)
     fig.savefig(path, metadata=PNG_METADATA)
     plt.close(fig)
     return chosen
 
 
-def _trajectory_legend(ax: Axes, names: list[str], top_mN: float, threshold_mm: float) -> list[Any]:
-    """Controllers' paths, the force scale (circles of 0, 1/4, 1/2 and all of the scale's top value),
-    the target, and the arch's own labelled parts."""
-    handles: list[Any] = [Line2D([], [], color=_controller_colour(k), lw=1.3, label=f"{name} tip path")
-                          for k, name in enumerate(names)]
-    for force in (0.0, top_mN / 4, top_mN / 2, top_mN):
+def _force_legend(top_mN: float) -> list[Any]:
+    """The force scale: circles of the sizes drawn for a few round forces."""
+    handles = []
+    for force in _scale_forces(top_mN):
         radius = float(_force_radius_pt(np.array([force]), top_mN)[0])
         handles.append(Line2D([], [], ls="", marker="o", markersize=2 * radius, markerfacecolor="none",
-                              markeredgecolor="0.3", label=f"{force:g} mN contact force"))
+                              markeredgecolor="0.3", label=f"{force:g} mN" if force else "0 mN (no contact)"))
+    return handles
+
+
+def _trajectory_legend(ax: Axes, names: list[str], threshold_mm: float) -> list[Any]:
+    """Controllers' paths, the wire, the target and the arch's own labelled parts."""
+    handles: list[Any] = [Line2D([], [], color=_controller_colour(k), lw=1.3, label=f"{name} tip path")
+                          for k, name in enumerate(names)]
+    handles.append(Line2D([], [], color="0.45", lw=0.9, alpha=0.7, label="wire at start and end"))
     handles.append(Line2D([], [], ls="", marker="*", markersize=11, color=TARGET_COLOUR, markeredgecolor="black",
                           label=f"target (dotted: {threshold_mm:g} mm success radius)"))
     arch_handles, _ = ax.get_legend_handles_labels()

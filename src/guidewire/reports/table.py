@@ -43,10 +43,6 @@ def relative_change(new: float | None, old: float | None) -> float | None:
     return (new - old) / old
 
 
-def _value(criteria: Mapping[str, Any], key: str) -> Any:
-    return criteria.get(key)
-
-
 def _number(criterion: Criterion, x: float | None) -> str:
     if x is None:
         return MISSING
@@ -55,8 +51,8 @@ def _number(criterion: Criterion, x: float | None) -> str:
 
 def _cell(criterion: Criterion, criteria: Mapping[str, Any]) -> str:
     """Ours: ``mean ± CI half-width``; the success rate with its Wilson interval ``p% [lo, hi]``."""
-    mean = _value(criteria, criterion.key)
-    ci = _value(criteria, f"{criterion.key}_ci95")
+    mean = criteria.get(criterion.key)
+    ci = criteria.get(f"{criterion.key}_ci95")
     if mean is None or ci is None:
         return _number(criterion, mean)
     if criterion.key == "success_rate":
@@ -75,7 +71,7 @@ def _paper(criterion: Criterion) -> tuple[float | None, float | None]:
 def _our_change(criterion: Criterion, criteria: Mapping[str, Mapping[str, Any]]) -> float | None:
     if BASELINE not in criteria or QUALITY not in criteria:
         return None
-    return relative_change(_value(criteria[QUALITY], criterion.key), _value(criteria[BASELINE], criterion.key))
+    return relative_change(criteria[QUALITY].get(criterion.key), criteria[BASELINE].get(criterion.key))
 
 
 def _markdown_table(header: list[str], rows: list[list[str]]) -> str:

@@ -1,0 +1,222 @@
+"""Tab. 1 (Markdown, CSV), the ``score`` command, Fig. 2 and Fig. 3, and the criteria and figures stages."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import polars as pl
+import pytest
+
+from conftest import ROOT, pipeline_env
+from guidewire.config import ConfigError
+from guidewire.criteria import criteria_json, read_logs
+from guidewire.geometry import Arch
+from guidewire.recording import Rollout, read_rollout
+from guidewire.reports.figures import choose_episode, plot_learning_curves, plot_trajectories
+from guidewire.reports.table import csv_columns, relative_change, table1_csv, table1_markdown
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "criteria"))  # the synthetic logs
+from synthetic import (  # noqa: E402
+    failed_free_episode,
+    one_step_episode,
+    three_episodes,
+    withdrawing_episode,
+    write_log,
+)
+
+PYTHON = sys.executable
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory, arch: Arch) -> dict[str, Path]:
+    """Three logs of the same three episodes; ``quality`` has a lower force than ``baseline``."""
+    folder = tmp_path_factory.mktemp("logs")
+    gentle = [replace(ep, force_uN=[0.5 * f for f in ep.force_uN]) for ep in three_episodes()]
+    return {
+        "baseline": write_log(folder / "baseline.mcap", arch, three_episodes(), controller="baseline"),
+        "quality": write_log(folder / "quality.mcap", arch, gentle, controller="quality"),
+        "heuristic": write_log(folder / "heuristic.mcap", arch, three_episodes(), controller="heuristic"),
+    }
+
+
+@pytest.fixture(scope="module")
+def rollouts(logs: dict[str, Path]) -> dict[str, Rollout]:
+    return read_logs(logs)
+
+
+@pytest.fixture(scope="module")
+def criteria(rollouts: dict[str, Rollout]) -> dict:
+    return criteria_json(rollouts)
+
+
+def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([PYTHON, *args], cwd=cwd, env=pipeline_env(), capture_output=True, text=True)
+
+
+# ---------------------------------------------------------------------------------------------- Tab. 1
+def test_relative_change() -> None:
+    assert relative_change(15.83, 27.84) == pytest.approx(-0.431, abs=1e-3)
+    assert relative_change(1.0, 0.0) is None and relative_change(None, 1.0) is None
+
+
+def test_markdown_table(criteria: dict, logs: dict[str, Path]) -> None:
+    text = table1_markdown(criteria, sources={n: str(p) for n, p in logs.items()})
+    lines = text.splitlines()
+    header = next(line for line in lines if line.startswith("| Metric | Paper"))
+    assert header == ("| Metric | Paper baseline | Paper quality | baseline | quality | heuristic "
+                      "| Change quality vs baseline (ours) | Change (paper) |")
+    row = next(line for line in lines if line.startswith("| Max. contact force"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1:3] == ["27.84", "15.83"]
+    assert cells[-2:] == ["-50%", "-43%"]  # ours: forces halved; the paper's headline
+    mean_row = next(line for line in lines if line.startswith("| Mean contact force"))
+    assert mean_row.endswith("| -50% | -29% |")
+    success = next(line for line in lines if line.startswith("| Success rate"))
+    assert "96.3%" in success and "66.7% [20.8, 93.9]" in success
+    assert "3 episodes, 2 successful" in lines[0] and "all evaluation episodes" in lines[0]
+    assert "the paper's Tab. 1" in lines[0] and str(logs["baseline"]) in lines[0]
+    assert "**Table 1b.**" in text  # successful episodes only
+    assert table1_markdown(criteria, sources={n: str(p) for n, p in logs.items()}) == text  # deterministic
+
+
+def test_csv_table(criteria: dict) -> None:
+    text = table1_csv(criteria)
+    rows = list(csv.DictReader(io.StringIO(text)))
+    assert list(rows[0]) == csv_columns(["baseline", "quality", "heuristic"])
+    assert [r["metric"] for r in rows][:3] == ["episodes", "success_rate", "mean_contact_force_mN"]
+    by_metric = {r["metric"]: r for r in rows}
+    force = by_metric["max_contact_force_mN"]
+    assert float(force["paper_baseline"]) == 27.84 and float(force["paper_change"]) == pytest.approx(-0.431394)
+    assert float(force["change"]) == pytest.approx(-0.5)
+    assert float(force["baseline"]) == pytest.approx(1.5) and float(force["quality"]) == pytest.approx(0.75)
+    assert by_metric["peak_contact_force_mN"]["paper_baseline"] == ""  # ours only
+    assert by_metric["episodes"]["heuristic"] == "3" and by_metric["episodes"]["heuristic_successful"] == "2"
+    assert table1_csv(criteria) == text
+
+
+def test_table_without_baseline_has_no_change(criteria: dict) -> None:
+    text = table1_markdown({"heuristic": criteria["heuristic"]})
+    row = next(line for line in text.splitlines() if line.startswith("| Max. contact force"))
+    assert row.endswith("| – | -43% |")
+
+
+# ---------------------------------------------------------------------------------------------- score
+def test_score_prints_our_columns(logs: dict[str, Path], tmp_path: Path, arch: Arch) -> None:
+    unnamed = write_log(tmp_path / "mine.mcap", arch, [one_step_episode()], controller="")
+    result = run("-m", "guidewire", "score", str(logs["baseline"]), str(logs["quality"]), str(unnamed))
+    assert result.returncode == 0, result.stderr
+    header = next(line for line in result.stdout.splitlines() if line.startswith("| Metric"))
+    assert header == "| Metric | baseline | quality | mine |"  # controller metadata, else the file stem
+    assert "Paper" not in result.stdout
+
+
+@pytest.mark.parametrize("kind", ["missing", "garbage", "empty"])
+def test_score_bad_file_is_one_line_and_exit_2(kind: str, tmp_path: Path, arch: Arch) -> None:
+    path = tmp_path / f"{kind}.mcap"
+    if kind == "garbage":
+        path.write_bytes(b"not an mcap file")
+    elif kind == "empty":
+        write_log(path, arch, [])
+    result = run("-m", "guidewire", "score", str(path))
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"error: {path}: ") and len(result.stderr.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------------------------- figures
+def curve_frame(scale: float) -> pl.DataFrame:
+    steps = [10_000 * k for k in range(1, 6)]
+    return pl.DataFrame({"step": steps, "success_rate": [scale * k / 5 for k in range(1, 6)],
+                         "mean_reward": [0.0] * 5, "mean_episode_steps": [100.0] * 5,
+                         "mean_contact_force_mN": [5.0 * scale] * 5})
+
+
+def test_learning_curves_png_is_deterministic(tmp_path: Path) -> None:
+    csv_path = tmp_path / "baseline.csv"
+    curve_frame(0.9).write_csv(csv_path)
+    first, second = tmp_path / "a.png", tmp_path / "b.png"
+    for out in (first, second):
+        plot_learning_curves({"baseline": csv_path, "quality": curve_frame(0.7)}, out)
+    assert first.read_bytes() == second.read_bytes()
+    assert mpimg.imread(first).shape[2] in (3, 4)
+
+
+def test_learning_curve_without_success_column_is_an_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("step,reward\n1,0.0\n")
+    with pytest.raises(ConfigError, match="success_rate"):
+        plot_learning_curves({"baseline": bad}, tmp_path / "x.png")
+
+
+def test_episode_choice(rollouts: dict[str, Rollout]) -> None:
+    assert choose_episode(rollouts) == 0  # every controller succeeded in episode 0
+    assert choose_episode(rollouts, episode=2) == 2
+    with pytest.raises(ConfigError, match="episode 7"):
+        choose_episode(rollouts, episode=7)
+
+
+def test_episode_choice_skips_failures_and_falls_back(tmp_path: Path, arch: Arch) -> None:
+    failed_first = [failed_free_episode(), one_step_episode()]
+    a = read_rollout(write_log(tmp_path / "a.mcap", arch, failed_first))
+    assert choose_episode({"a": a, "b": a}) == 1
+    never = read_rollout(write_log(tmp_path / "n.mcap", arch, [failed_free_episode()]))
+    assert choose_episode({"a": never}) == 0
+
+
+def test_different_targets_are_a_clear_error(tmp_path: Path, arch: Arch) -> None:
+    a = read_rollout(write_log(tmp_path / "a.mcap", arch, [withdrawing_episode()]))
+    b = read_rollout(write_log(tmp_path / "b.mcap", arch, [replace(withdrawing_episode(), target=(1.0, 2.0))]))
+    with pytest.raises(ConfigError, match="different targets.*same seeds"):
+        choose_episode({"a": a, "b": b})
+
+
+def test_trajectories_png_is_deterministic(rollouts: dict[str, Rollout], arch: Arch, tmp_path: Path) -> None:
+    first, second = tmp_path / "a.png", tmp_path / "b.png"
+    assert plot_trajectories(arch, rollouts, first) == 0
+    plot_trajectories(arch, rollouts, second)
+    assert first.read_bytes() == second.read_bytes()
+    assert plot_trajectories(arch, rollouts, tmp_path / "c.png", episode=1) == 1
+
+
+# ---------------------------------------------------------------------------------------------- stages
+def test_criteria_stage(logs: dict[str, Path], tmp_path: Path) -> None:
+    outs = [tmp_path / "reports" / name for name in ("criteria.json", "table1.md", "table1.csv")]
+    args = ["pipeline/criteria.py", *(f"--log={n}={p}" for n, p in logs.items()),
+            "--metrics", str(outs[0]), "--table-md", str(outs[1]), "--table-csv", str(outs[2])]
+    result = run(*args)
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads(outs[0].read_text())
+    assert list(metrics) == ["baseline", "quality", "heuristic"]
+    assert metrics["baseline"]["episodes"] == 3 and isinstance(metrics["baseline"]["success_rate"], float)
+    first = [p.read_bytes() for p in outs]
+    assert run(*args).returncode == 0 and [p.read_bytes() for p in outs] == first
+
+
+def test_criteria_stage_bad_log_leaves_no_output(logs: dict[str, Path], tmp_path: Path) -> None:
+    metrics = tmp_path / "criteria.json"
+    result = run("pipeline/criteria.py", f"--log=baseline={logs['baseline']}", f"--log=quality={tmp_path}/no.mcap",
+                 "--metrics", str(metrics), "--table-md", str(tmp_path / "t.md"),
+                 "--table-csv", str(tmp_path / "t.csv"))
+    assert result.returncode == 2 and "no.mcap: file not found" in result.stderr
+    assert not metrics.exists() and list(tmp_path.iterdir()) == []
+    bad = run("pipeline/criteria.py", "--log", "baseline", "--metrics", "m", "--table-md", "t", "--table-csv", "c")
+    assert bad.returncode == 2 and "NAME=PATH" in bad.stderr
+
+
+def test_figures_stage(logs: dict[str, Path], arch: Arch, tmp_path: Path) -> None:
+    arch_json = tmp_path / "arch.json"
+    arch_json.write_text(arch.to_json())
+    curve = tmp_path / "baseline.csv"
+    curve_frame(0.9).write_csv(curve)
+    lc, traj = tmp_path / "figures" / "learning_curves.png", tmp_path / "figures" / "trajectories.png"
+    result = run("pipeline/figures.py", "--arch", str(arch_json), "--curve", f"baseline={curve}",
+                 "--curve", f"quality={curve}", "--log", f"baseline={logs['baseline']}",
+                 "--log", f"quality={logs['quality']}", "--learning-curves", str(lc), "--trajectories", str(traj))
+    assert result.returncode == 0, result.stderr
+    assert lc.stat().st_size > 0 and traj.stat().st_size > 0
