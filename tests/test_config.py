@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from guidewire.config import ConfigError, load_params, parse_params
-from conftest import ROOT
+from helpers import ROOT
 
 
 @pytest.fixture()

@@ -8,7 +8,7 @@ from pathlib import Path
 import polars as pl
 import pytest
 
-from conftest import TINY, dvc
+from helpers import TINY, dvc
 from guidewire.recording import read_rollout, read_rrd_summary
 
 CONTROLLERS = ("baseline", "quality", "heuristic")

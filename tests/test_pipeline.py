@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from conftest import dvc, run
+from helpers import dvc, run
 
 def test_geometry_stage_end_to_end(project: Path):
     dvc(project, "repro", "geometry")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import TINY, dvc, make_project, pipeline_env
+from helpers import TINY, dvc, make_project, pipeline_env
 
 CURVE_HEADER = ["step", "success_rate", "mean_reward", "mean_episode_steps", "mean_contact_force_mN"]
 

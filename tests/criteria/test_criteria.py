@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import guidewire
-from conftest import ROOT
+from helpers import ROOT
 from guidewire.config import ConfigError
 from guidewire.criteria import (
     CRITERIA,
@@ -29,7 +29,7 @@ from guidewire.criteria import (
 from guidewire.env.heuristic import HeuristicController
 from guidewire.geometry import Arch
 from guidewire.recording import McapRolloutWriter, Rollout, read_rollout, rollout_episodes
-from synthetic import (
+from synthetic_logs import (
     DT_S,
     Episode,
     failed_free_episode,

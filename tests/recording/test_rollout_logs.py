@@ -13,7 +13,7 @@ from mcap.writer import Writer
 from polars.testing import assert_frame_equal
 
 import guidewire
-from conftest import ROOT
+from helpers import ROOT
 from guidewire.config import ConfigError
 from guidewire.recording.mcap_io import EPISODES_TOPIC, SCENE_TOPIC, STEPS_TOPIC, McapRolloutWriter, read_rollout
 from guidewire.recording.rerun_io import RerunRolloutWriter, read_rrd_summary, write_comparison_rrd

@@ -14,7 +14,7 @@ import matplotlib.image as mpimg
 import polars as pl
 import pytest
 
-from conftest import ROOT, pipeline_env
+from helpers import ROOT, pipeline_env
 from guidewire.config import ConfigError
 from guidewire.criteria import criteria_json, read_logs
 from guidewire.geometry import Arch
@@ -22,8 +22,7 @@ from guidewire.recording import Rollout, read_rollout
 from guidewire.reports.figures import choose_episode, plot_learning_curves, plot_trajectories
 from guidewire.reports.table import csv_columns, relative_change, table1_csv, table1_markdown
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "criteria"))  # the synthetic logs
-from synthetic import (  # noqa: E402
+from synthetic_logs import (
     failed_free_episode,
     one_step_episode,
     three_episodes,

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import sim_config, straight_vessel
+from sim_vessels import sim_config, straight_vessel
 
 from guidewire.sim import Vessel, WireSim
 

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from conftest import arch_vessels, bent_vessel, sim_config, straight_vessel
+from sim_vessels import arch_vessels, bent_vessel, sim_config, straight_vessel
 
 from guidewire.config import SimConfig
 from guidewire.sim import StepResult, Vessel, WireSim

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ARCH_SEEDS, arch_vessels, straight_vessel
+from sim_vessels import ARCH_SEEDS, arch_vessels, straight_vessel
 
 from guidewire.sim import Vessel
 

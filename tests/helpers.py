@@ -1,0 +1,62 @@
+"""Helpers shared by the tests: the repository root, tiny params, throwaway pipeline repositories."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TINY = {
+    "sac": {"net_arch": [32, 32], "batch_size": 32, "buffer_size": 5000, "learning_starts": 100},
+    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3},
+    "evaluate": {"episodes": 4, "rerun_episodes": 2},
+}
+"""Params small enough that the whole pipeline runs in about a minute."""
+
+PIPELINE_FILES = ("dvc.yaml", "params.yaml", ".gitignore", "pipeline", "src")
+
+
+def pipeline_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    return env
+
+
+def run(cwd: Path, *cmd: str, check: bool = True) -> subprocess.CompletedProcess:
+    result = subprocess.run(cmd, cwd=cwd, env=pipeline_env(), capture_output=True, text=True)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd)} failed ({result.returncode}):\n{result.stdout}\n{result.stderr}")
+    return result
+
+
+def dvc(cwd: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    return run(cwd, str(Path(sys.executable).parent / "dvc"), *args, check=check)
+
+
+def make_project(tmp_path: Path, params_update: dict | None = None) -> Path:
+    """A throwaway copy of the pipeline as its own git + DVC repository, with params overridden."""
+    for name in PIPELINE_FILES:
+        source = ROOT / name
+        if source.is_dir():
+            shutil.copytree(source, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        else:
+            shutil.copy2(source, tmp_path / name)
+    if params_update:
+        params = yaml.safe_load((tmp_path / "params.yaml").read_text())
+        for section, values in params_update.items():
+            params[section].update(values)
+        (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    run(tmp_path, "git", "init", "-q")
+    run(tmp_path, "git", "config", "user.email", "test@example.invalid")
+    run(tmp_path, "git", "config", "user.name", "test")
+    dvc(tmp_path, "init", "-q")
+    dvc(tmp_path, "config", "core.analytics", "false")
+    run(tmp_path, "git", "add", "-A")
+    run(tmp_path, "git", "commit", "-q", "-m", "pipeline")
+    return tmp_path
