@@ -125,6 +125,7 @@ stages:
       --curve baseline=reports/curves/baseline.csv --curve quality=reports/curves/quality.csv
       --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
       --learning-curves reports/figures/learning_curves.png --trajectories reports/figures/trajectories.png
+      --comparison data/rollouts/comparison.rrd --params params.yaml
     deps:
       - pipeline/figures.py
       - pipeline/_cli.py
@@ -136,11 +137,15 @@ stages:
       - reports/curves/quality.csv
       - data/rollouts/baseline.mcap
       - data/rollouts/quality.mcap
+    params:
+      - sim.wire_diameter_mm
+      - env.target_threshold_mm
     outs:
       - reports/figures/learning_curves.png:
           cache: false
       - reports/figures/trajectories.png:
           cache: false
+      - data/rollouts/comparison.rrd
 
 plots:
   - learning_curves:

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import shutil
 from pathlib import Path
 
 import polars as pl
 import pytest
+import yaml
 
-from helpers import TINY, dvc
+from helpers import TINY, dvc, run
 from guidewire.recording import read_rollout, read_rrd_summary
 
 CONTROLLERS = ("baseline", "quality", "heuristic")
@@ -69,3 +72,37 @@ def test_evaluation_is_byte_identical_when_rerun(tiny_pipeline):
     before = _sha(path)
     dvc(tiny_pipeline, "repro", "--force", "--single-item", "evaluate@baseline")
     assert _sha(path) == before
+
+
+def test_comparison_recording_has_every_controller_on_one_target(tiny_pipeline):
+    summary = read_rrd_summary(tiny_pipeline / "data/rollouts/comparison.rrd")
+    assert {"/controllers/baseline/tip", "/controllers/quality/tip", "/target"} <= set(summary["entities"])
+    assert summary["blueprints"] == 1
+
+
+def test_criteria_and_figures_from_the_logs(tiny_pipeline):
+    criteria = json.loads((tiny_pipeline / "reports/criteria.json").read_text())
+    assert set(criteria) == set(CONTROLLERS)
+    for name, values in criteria.items():
+        assert values["episodes"] == TINY["evaluate"]["episodes"]
+        assert 0.0 <= values["success_rate"] <= 1.0
+        assert values["navigation_time_s"] > 0
+    table = (tiny_pipeline / "reports/table1.md").read_text()
+    assert "Max. contact force" in table or "max contact force" in table.lower()
+    for figure in ("learning_curves.png", "trajectories.png", "arch.png"):
+        assert (tiny_pipeline / "reports/figures" / figure).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_params_change_shows_in_metrics_diff(tiny_pipeline, tmp_path):
+    project = tmp_path / "copy"
+    shutil.copytree(tiny_pipeline, project, symlinks=True)
+    run(project, "git", "add", "-A")
+    run(project, "git", "commit", "-q", "-m", "tiny results")
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    params["evaluate"]["episodes"] = 3
+    (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    repro = dvc(project, "repro").stdout
+    assert "Running stage 'evaluate@baseline'" in repro
+    assert "Running stage 'train@" not in repro  # only the evaluation and what follows re-ran
+    diff = dvc(project, "metrics", "diff").stdout
+    assert "reports/criteria.json" in diff and "episodes" in diff

@@ -18,7 +18,7 @@ from helpers import ROOT, pipeline_env
 from guidewire.config import ConfigError
 from guidewire.criteria import criteria_json, read_logs
 from guidewire.geometry import Arch
-from guidewire.recording import Rollout, read_rollout
+from guidewire.recording import Rollout, read_rollout, read_rrd_summary
 from guidewire.reports.figures import choose_episode, plot_learning_curves, plot_trajectories
 from guidewire.reports.table import csv_columns, relative_change, table1_csv, table1_markdown
 
@@ -214,8 +214,12 @@ def test_figures_stage(logs: dict[str, Path], arch: Arch, tmp_path: Path) -> Non
     curve = tmp_path / "baseline.csv"
     curve_frame(0.9).write_csv(curve)
     lc, traj = tmp_path / "figures" / "learning_curves.png", tmp_path / "figures" / "trajectories.png"
+    comparison = tmp_path / "comparison.rrd"
     result = run("pipeline/figures.py", "--arch", str(arch_json), "--curve", f"baseline={curve}",
                  "--curve", f"quality={curve}", "--log", f"baseline={logs['baseline']}",
-                 "--log", f"quality={logs['quality']}", "--learning-curves", str(lc), "--trajectories", str(traj))
+                 "--log", f"quality={logs['quality']}", "--learning-curves", str(lc), "--trajectories", str(traj),
+                 "--comparison", str(comparison), "--params", str(ROOT / "params.yaml"))
     assert result.returncode == 0, result.stderr
     assert lc.stat().st_size > 0 and traj.stat().st_size > 0
+    summary = read_rrd_summary(comparison)
+    assert {"/controllers/baseline/tip", "/controllers/quality/tip", "/target"} <= set(summary["entities"])
