@@ -72,6 +72,7 @@ evaluate:
   episodes: 1000
   seed_offset: 2000000        # disjoint from the checkpoint-selection seeds
   rerun_episodes: 20
+  workers: 2                  # episodes on both cores; the logs are the same for any number
 
 # The guidewire simulation (src/guidewire/sim/). mm, g, s: forces in uN (1 mN = 1000 uN).
 sim:

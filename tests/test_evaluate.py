@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import sys
 from pathlib import Path
 
 import polars as pl
@@ -72,6 +73,19 @@ def test_evaluation_is_byte_identical_when_rerun(tiny_pipeline):
     before = _sha(path)
     dvc(tiny_pipeline, "repro", "--force", "--single-item", "evaluate@baseline")
     assert _sha(path) == before
+
+
+def test_episodes_do_not_depend_on_the_number_of_worker_processes(tiny_pipeline, rollouts, tmp_path):
+    params = yaml.safe_load((tiny_pipeline / "params.yaml").read_text())
+    assert params["evaluate"]["workers"] == 2
+    params["evaluate"]["workers"] = 1
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    run(tiny_pipeline, sys.executable, "pipeline/evaluate.py", "--controller", "quality",
+        "--params", str(tmp_path / "params.yaml"), "--arch", "data/geometry/arch.json",
+        "--model", "data/models/quality/best.zip", "--mcap", str(tmp_path / "q.mcap"), "--rrd", str(tmp_path / "q.rrd"))
+    single = read_rollout(tmp_path / "q.mcap")
+    assert single.steps.equals(rollouts["quality"].steps)
+    assert single.episodes.equals(rollouts["quality"].episodes)
 
 
 def test_comparison_recording_has_every_controller_on_one_target(tiny_pipeline):

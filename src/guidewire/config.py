@@ -292,6 +292,8 @@ class EvaluateConfig(Section):
     """Episode i uses seed ``seed + seed_offset + i``; disjoint from the training evaluation seeds."""
     rerun_episodes: int = Field(ge=0)
     """How many of the episodes also go into the rerun recording (all go to MCAP)."""
+    workers: int = Field(ge=1, le=64)
+    """Processes that run the episodes (one core each); the logs do not depend on it."""
 
 
 # --------------------------------------------------------------------------------------------------

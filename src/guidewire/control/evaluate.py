@@ -1,0 +1,64 @@
+"""The final evaluation set-up: seeds, the evaluation env and each controller's deterministic policy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import guidewire
+from guidewire.config import ConfigError, Params, load_params
+from guidewire.geometry import load_arch
+from guidewire.recording.rollout import Policy
+
+HEURISTIC = "heuristic"
+"""Controller name of the scripted heuristic (no model; evaluated with the first controller's reward)."""
+
+
+def evaluation_seeds(params: Params) -> list[int]:
+    """The final evaluation seeds: the same for every controller, disjoint from checkpoint selection."""
+    cfg = params.evaluate
+    return [params.seed + cfg.seed_offset + i for i in range(cfg.episodes)]
+
+
+def reward_controller(params: Params, controller: str) -> str:
+    """The controller whose reward weights the evaluation env reports (the heuristic has none: the first)."""
+    name = next(iter(params.controllers)) if controller == HEURISTIC else controller
+    params.controller(name)
+    return name
+
+
+@dataclass(frozen=True)
+class EvaluationSetup:
+    """Everything a (worker) process needs to build the evaluation env and the policy; picklable."""
+
+    params_path: str
+    arch_path: str
+    controller: str
+    model_path: str | None
+
+    def __call__(self) -> tuple[gym.Env, Policy]:
+        params = load_params(self.params_path)
+        arch = load_arch(self.arch_path)
+        env = gym.make(guidewire.ENV_ID, params=params, controller=reward_controller(params, self.controller),
+                       arch=arch, max_episode_steps=params.env.max_episode_steps)
+        return env, self.policy(env)
+
+    def policy(self, env: gym.Env) -> Policy:
+        """The model's deterministic (mean) action, or the scripted heuristic."""
+        if self.controller == HEURISTIC:
+            from guidewire.env.heuristic import heuristic_policy
+
+            return heuristic_policy(env)
+        if self.model_path is None or not Path(self.model_path).exists():
+            raise ConfigError(f"{self.model_path}: model file not found (run the stage train@{self.controller})")
+        from stable_baselines3 import SAC
+
+        model = SAC.load(self.model_path, device="cpu")
+
+        def act(obs: np.ndarray) -> np.ndarray:
+            return model.predict(obs, deterministic=True)[0]
+
+        return act
