@@ -45,24 +45,26 @@ controllers:
     force_per_uN: -4.93e-7
     valve: -0.1
 
-# Soft actor-critic, shared by every controller (stable-baselines3 SAC; see README for the choices).
+# Soft actor-critic, shared by every controller (stable-baselines3 SAC). Learning rate, layers, batch and
+# warm-up are the authors' 2022 values; the rest are stable-baselines3 defaults (see README).
 sac:
-  net_arch: [256, 256]
-  learning_rate: 0.0003
-  batch_size: 256
+  net_arch: [255, 255, 255]
+  learning_rate: 0.00199
+  batch_size: 164
   buffer_size: 1000000
-  learning_starts: 10000      # random warm-up steps (authors' code: 1e4)
+  learning_starts: 10000      # random warm-up steps
   gamma: 0.99
   tau: 0.005
   ent_coef: auto
-  train_freq: 1
+  train_freq: 1               # one gradient step per environment step
   gradient_steps: 1
 
-# Training budget and periodic evaluation (paper: 2e6 steps, eval every 5e4 on 1000 episodes).
+# Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
+# (README: the paper profile); the default fits `make repro` into 90 minutes on two cores.
 train:
   total_steps: 200000
   eval_freq: 10000
-  eval_episodes: 100
+  eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...
   torch_threads: 1
   parallel: true              # the first train stage also starts the other controllers: one core each
