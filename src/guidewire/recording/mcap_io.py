@@ -27,7 +27,6 @@ import json
 import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
@@ -40,7 +39,7 @@ from guidewire.config import ConfigError, Params, to_plain
 from guidewire.geometry import Arch
 from guidewire.recording import foxglove as fg
 from guidewire.recording import scene as sc
-from guidewire.recording.rollout import EpisodeRecord
+from guidewire.recording.rollout import ClosingWriter, EpisodeRecord
 from guidewire.recording.schema import (
     EPISODE_SCHEMA,
     METADATA_NAME,
@@ -142,7 +141,7 @@ def step_scene_update(row: Mapping[str, Any], time_ns: int, wire_width_mm: float
 
 
 # ---------------------------------------------------------------------------------------------- writer
-class McapRolloutWriter:
+class McapRolloutWriter(ClosingWriter):
     """Writes rollout episodes to an MCAP file; use as a context manager, or call :meth:`close`.
 
     :param path: the ``.mcap`` to write (replaced on success only).
@@ -229,15 +228,6 @@ class McapRolloutWriter:
             self._file = None
         self._tmp.unlink(missing_ok=True)
 
-    def __enter__(self) -> McapRolloutWriter:
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 # ---------------------------------------------------------------------------------------------- reader

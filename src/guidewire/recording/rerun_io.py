@@ -36,7 +36,6 @@ import os
 import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import numpy as np
@@ -48,7 +47,7 @@ from guidewire.config import ConfigError, Params
 from guidewire.geometry import Arch
 from guidewire.recording import scene as sc
 from guidewire.recording.mcap_io import EPISODE_GAP_NS, temporary_path
-from guidewire.recording.rollout import EpisodeRecord
+from guidewire.recording.rollout import ClosingWriter, EpisodeRecord
 from guidewire.recording.schema import REWARD_TERMS, Rollout, steps_frame
 
 APPLICATION_ID = "guidewire"
@@ -163,7 +162,7 @@ def _plot_values(steps: pl.DataFrame) -> pl.DataFrame:
 
 
 # ---------------------------------------------------------------------------------------------- writer
-class RerunRolloutWriter:
+class RerunRolloutWriter(ClosingWriter):
     """Writes the first ``max_episodes`` episodes of a rollout to an ``.rrd`` with its blueprint.
 
     :param path: the ``.rrd`` to write (replaced on success only).
@@ -235,15 +234,6 @@ class RerunRolloutWriter:
             self._rec = None
         self._tmp.unlink(missing_ok=True)
 
-    def __enter__(self) -> RerunRolloutWriter:
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 # ---------------------------------------------------------------------------------------------- comparison

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from types import TracebackType
+from typing import Any, Protocol, Self
 
 import gymnasium as gym
 import numpy as np
@@ -45,6 +46,27 @@ class RolloutWriter(Protocol):
     :class:`~guidewire.recording.rerun_io.RerunRolloutWriter`."""
 
     def write_episode(self, record: EpisodeRecord) -> None: ...
+
+
+class ClosingWriter:
+    """Context manager of a file writer: ``close()`` (move the file into place) when the block succeeds,
+    ``abort()`` (drop the temporary file) when it raises."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def abort(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
 
 
 def _num(value: Any) -> float | None:
@@ -263,4 +285,4 @@ def rollout_episodes(
     return Rollout(steps=steps, episodes=episodes_frame(episode_rows))
 
 
-__all__ = ["EpisodeRecord", "Policy", "RolloutRecorder", "RolloutWriter", "rollout_episodes", "run_episode"]
+__all__ = ["ClosingWriter", "EpisodeRecord", "Policy", "RolloutRecorder", "RolloutWriter", "rollout_episodes", "run_episode"]
