@@ -12,27 +12,24 @@ from guidewire.config import ConfigError, load_params
 
 
 def _heuristic(args: argparse.Namespace) -> None:
-    from tqdm import tqdm
+    import gymnasium as gym
 
-    from guidewire.env import AorticArchEnv
-    from guidewire.env.heuristic import HeuristicController
+    import guidewire
+    from guidewire.env.heuristic import heuristic_policy
+    from guidewire.recording import rollout_episodes
 
     params = load_params(args.params)
-    env = AorticArchEnv(params=params)
+    env = gym.make(guidewire.ENV_ID, params=params, max_episode_steps=params.env.max_episode_steps)
+    seeds = range(args.seed, args.seed + args.episodes)
+    episodes = rollout_episodes(env, heuristic_policy(env), seeds).episodes
+    graph = env.unwrapped.arch.centerlines
     per_vessel: dict[str, list[bool]] = {}
-    for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="heuristic", unit="episode"):
-        _, info = env.reset(seed=seed)
-        controller = HeuristicController(env)
-        for _ in range(params.env.max_episode_steps):
-            _, _, terminated, truncated, info = env.step(controller.act())
-            if terminated or truncated:
-                break
-        edge = int(env.arch.centerlines.closest(info["target_mm"]).edge[0])
-        per_vessel.setdefault(env.arch.centerlines.edges[edge].vessel, []).append(bool(info["is_success"]))
-    results = [s for v in per_vessel.values() for s in v]
+    for x, y, success in episodes.select("target_x_mm", "target_y_mm", "success").rows():
+        vessel = graph.edges[int(graph.closest((x, y)).edge[0])].vessel
+        per_vessel.setdefault(vessel, []).append(bool(success))
     print(json.dumps({
-        "episodes": len(results),
-        "success_rate": sum(results) / len(results),
+        "episodes": len(episodes),
+        "success_rate": float(episodes["success"].mean()),
         "per_vessel": {v: {"episodes": len(s), "success_rate": sum(s) / len(s)} for v, s in sorted(per_vessel.items())},
     }, indent=1))
 
