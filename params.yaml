@@ -56,13 +56,13 @@ sac:
   gamma: 0.99
   tau: 0.005
   ent_coef: auto
-  train_freq: 1               # one gradient step per environment step
+  train_freq: 2               # one gradient step every second environment step: the budget buys more episodes
   gradient_steps: 1
 
 # Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
 # (README: the paper profile); the default fits `make repro` into 90 minutes on two cores.
 train:
-  total_steps: 200000
+  total_steps: 220000
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...

@@ -9,12 +9,11 @@ controller instead of a model (no ``--model``).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from _cli import run_stage
 
 import guidewire
-from guidewire.config import ConfigError, load_params
+from guidewire.config import load_params
 from guidewire.control.evaluate import HEURISTIC, EvaluationSetup, evaluation_seeds, reward_controller
 from guidewire.control.runs import code_digest
 from guidewire.geometry import load_arch
@@ -35,12 +34,8 @@ def main() -> None:
     params = load_params(args.params)
     reward_controller(params, args.controller)
     arch = load_arch(args.arch)
-    model_sha = ""
-    if args.controller != HEURISTIC:
-        if args.model is None or not Path(args.model).exists():
-            raise ConfigError(f"{args.model}: model file not found (run the stage train@{args.controller})")
-        model_sha = file_sha256(args.model)
     setup = EvaluationSetup(args.params, args.arch, args.controller, args.model)
+    model_sha = "" if args.controller == HEURISTIC else file_sha256(setup.checked_model_path())
     code_version = f"{guidewire.__version__}+{code_digest()[:12]}"
     with McapRolloutWriter(args.mcap, arch=arch, params=params, controller=args.controller,
                            model_sha256=model_sha, code_version=code_version) as log, \

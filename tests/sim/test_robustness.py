@@ -86,6 +86,19 @@ def test_huge_velocity_is_a_sim_error(bent: Vessel, cfg: SimConfig) -> None:
     assert sim.step(0.0, 0.0).sim_error
 
 
+@pytest.mark.parametrize(("depth_mm", "escaped"), [(0.3, False), (0.7, False), (0.9, True), (2.0, True)])
+def test_a_joint_escapes_only_past_the_wall_capsules(straight: Vessel, cfg: SimConfig, depth_mm: float,
+                                                     escaped: bool) -> None:
+    """Joints pressed into the wall up to the capsules' centre lines (0.8 mm) are a contact, deeper an escape."""
+    sim = WireSim(straight, cfg)
+    wall_x_mm = 9.0  # the straight tube is 18 mm wide around x = 0
+    for body in sim.space.bodies:
+        if body.body_type == body.DYNAMIC:  # every element along the wall, depth_mm outside it
+            body.angle = math.pi / 2
+            body.position = (wall_x_mm + depth_mm, body.position.y)
+    assert (sim._failure() == "outside the lumen") is escaped
+
+
 def rollout(vessel: Vessel, cfg: SimConfig) -> tuple[list[np.ndarray], list[StepResult]]:
     sim = WireSim(vessel, cfg)
     act = policy(0, np.random.default_rng(7), cfg)

@@ -46,17 +46,21 @@ class EvaluationSetup:
                        arch=arch, max_episode_steps=params.env.max_episode_steps)
         return env, self.policy(env)
 
+    def checked_model_path(self) -> str:
+        """The model file; one clear error when it is missing (before any output is opened)."""
+        if self.model_path is None or not Path(self.model_path).exists():
+            raise ConfigError(f"{self.model_path}: model file not found (run the stage train@{self.controller})")
+        return self.model_path
+
     def policy(self, env: gym.Env) -> Policy:
         """The model's deterministic (mean) action, or the scripted heuristic."""
         if self.controller == HEURISTIC:
             from guidewire.env.heuristic import heuristic_policy
 
             return heuristic_policy(env)
-        if self.model_path is None or not Path(self.model_path).exists():
-            raise ConfigError(f"{self.model_path}: model file not found (run the stage train@{self.controller})")
         from stable_baselines3 import SAC
 
-        model = SAC.load(self.model_path, device="cpu")
+        model = SAC.load(self.checked_model_path(), device="cpu")
 
         def act(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]

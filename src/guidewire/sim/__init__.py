@@ -26,11 +26,12 @@ Model
   J-bend times cos(rotation), so a turn by pi mirrors the tip about the wire axis.
 - **Walls.** Static capsule segments along the (slightly simplified) wall rings, 1 mm thick and set back
   outward so their surface lies 0.2 mm inside the true wall: thick against tunnelling, inset so that a
-  pressed contact's overlap never puts a joint outside the true lumen. pymunk multiplies frictions: walls
+  pressed contact's overlap rarely puts a joint outside the true lumen. pymunk multiplies frictions: walls
   have 1, the wire has ``wall_friction``.
 - **Contact force.** The solver's contact impulse of each wire-wall pair divided by the substep is its
   force; see ``guidewire.sim.contact`` for the aggregation over a control step.
-- **Failure.** NaN, an element faster than ``max_speed_mm_s`` or a joint outside the lumen make the step
+- **Failure.** NaN, an element faster than ``max_speed_mm_s`` or a joint escaped from the lumen (more
+  than ``ESCAPE_DEPTH_MM`` = 0.8 mm outside it, past the wall capsules' centre lines) make the step
   return ``sim_error=True`` (and every later step until ``reset``), never an exception.
 
 The sim is deterministic: a new space per reset, no randomness, bodies and joints added and removed in a

@@ -31,6 +31,10 @@ WALL_INSET_MM = 0.2
 """The walls' surface sits this far inside the true wall: a pressed contact overlaps by the collision slop
 (0.1 mm) plus the solver's residual, and the lumen check (every joint strictly inside the true lumen)
 must not mistake that for an escape. The lumen is 0.4 mm narrower for the wire than for the geometry."""
+ESCAPE_DEPTH_MM = WALL_RADIUS_MM - WALL_INSET_MM
+"""A joint counts as escaped once it is this far outside the true lumen: past the wall capsules' centre
+lines, where the solver would push it out of the vessel instead of back in. A tip pressed end-on into
+the wall sinks up to about 0.3 mm past the true wall and is pushed back: that is a contact, not a failure."""
 WALL_SIMPLIFY_MM = 0.02
 """Wall rings are simplified to this tolerance first: densely sampled arcs would give each element a dozen
 contacts (one callback each) where two do; 0.02 mm is far below the wire radius."""
@@ -59,7 +63,7 @@ class StepResult:
     valve_contact: bool
     """Whether any contact touched the valve region."""
     sim_error: bool
-    """A numerical blow-up (NaN, an element too fast, an element outside the lumen); reset the sim."""
+    """A numerical blow-up (NaN, an element too fast, a joint escaped from the lumen); reset the sim."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,8 @@ class WireSim:
         walls = shapely.Polygon(vessel.walls[0], vessel.walls[1:]).simplify(WALL_SIMPLIFY_MM)
         self._wall_lines = _wall_lines(walls)
         self._wall_tree = shapely.STRtree(self._wall_lines)
+        self._escape_boundary = vessel.lumen.buffer(ESCAPE_DEPTH_MM)
+        shapely.prepare(self._escape_boundary)
         self._valve = shapely.Polygon(vessel.valve_polygon).buffer(cfg.wire_diameter_mm / 2 + WALL_RADIUS_MM)
         shapely.prepare(self._valve)
         self.reset()
@@ -430,14 +436,15 @@ class WireSim:
         return np.stack([pos - half, pos + half], axis=1)
 
     def _failure(self) -> str:
-        """Why the state is broken ('' if it is not): NaN, an element too fast, a joint outside the lumen."""
+        """Why the state is broken ('' if it is not): NaN, an element too fast, a joint escaped the lumen."""
         ends = self._element_ends()
         vel = np.array([tuple(b.velocity) for b in self._bodies])
         if not (np.isfinite(ends).all() and np.isfinite(vel).all()):
             return "not finite"
         if float(np.max(np.hypot(vel[:, 0], vel[:, 1]))) > self.cfg.max_speed_mm_s:
             return "too fast"
-        if not bool(self.vessel.contains(ends.reshape(-1, 2)).all()):
+        points = ends.reshape(-1, 2)
+        if not bool(shapely.contains_xy(self._escape_boundary, points[:, 0], points[:, 1]).all()):
             return "outside the lumen"
         return ""
 
