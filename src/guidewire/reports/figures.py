@@ -216,9 +216,9 @@ def plot_trajectories(arch: Arch, named_rollouts: Mapping[str, Rollout], path: s
     forces = {name: (s["contact_force_uN"].fill_null(0.0) / 1000.0).to_numpy() for name, s in paths.items()}
     top = max(1.0, *(float(f.max(initial=0.0)) for f in forces.values()))  # largest circle, every panel
     n = len(paths)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.6, 8.2), dpi=120, squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.6, 8.8), dpi=120, squeeze=False)
     # Placed by hand: the layout engines misplace titles above equal-aspect axes.
-    fig.subplots_adjust(left=0.7 / (4.6 * n + 0.6), right=0.99, top=0.89, bottom=0.15, wspace=0.12)
+    fig.subplots_adjust(left=0.7 / (4.6 * n + 0.6), right=0.99, top=0.89, bottom=0.2, wspace=0.12)
     bounds = shapely.bounds(arch.lumen)
     target = _target(next(iter(named_rollouts.values())), chosen)
     threshold = _target_threshold_mm(next(iter(named_rollouts.values())))
@@ -245,10 +245,13 @@ def plot_trajectories(arch: Arch, named_rollouts: Mapping[str, Rollout], path: s
             ax.set_ylabel("")
     seed = next(iter(named_rollouts.values())).episodes.filter(pl.col("episode") == chosen)["seed"][0]
     fig.suptitle(f"Tip paths to the same target (episode {chosen}, seed {seed})")
-    axes[0, -1].legend(handles=_force_legend(top), loc="center left", fontsize=8, labelspacing=1.3, borderpad=0.9,
-                       handlelength=3.0, title="contact force", title_fontsize=8, framealpha=0.9)
+    # Both legends below the panels: inside one, the force scale would hide part of the arch.
     fig.legend(handles=_trajectory_legend(axes[0, 0], list(paths), threshold), loc="lower center",
-               bbox_to_anchor=(0.5, 0.0), ncol=4 if n > 1 else 2, fontsize=8, frameon=False)
+               bbox_to_anchor=(0.5, 0.055), ncol=4 if n > 1 else 2, fontsize=8, frameon=False)
+    force_handles = _force_legend(top)
+    fig.legend(handles=force_handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=len(force_handles),
+               fontsize=8, handlelength=3.0, title="circle radius: the step's wall contact force",
+               title_fontsize=8, frameon=False)
     fig.savefig(path, metadata=PNG_METADATA)
     plt.close(fig)
     return chosen
