@@ -27,6 +27,20 @@ def _train_both(project: Path) -> None:
     dvc(project, "repro", "train@baseline", "train@quality")
 
 
+def test_best_checkpoint_is_the_most_successful_then_the_most_rewarded():
+    from guidewire.control.training import is_better
+
+    def row(success: float, reward: float) -> dict[str, float]:
+        return {"success_rate": success, "mean_reward": reward}
+
+    assert is_better(row(0.9, -5.0), 0.8, 1.0)  # success first, whatever the reward
+    assert not is_better(row(0.8, 1.0), 0.9, -5.0)
+    assert is_better(row(1.0, 0.97), 1.0, 0.87)  # a plateau at 100%: the gentler, higher-reward policy
+    assert not is_better(row(1.0, 0.87), 1.0, 0.97)
+    assert not is_better(row(1.0, 0.97), 1.0, 0.97)  # exact ties keep the earlier checkpoint
+    assert is_better(row(0.0, -1.0), -1.0, float("-inf"))  # the first evaluation always becomes the best
+
+
 def test_train_stages_write_every_output(tiny_pipeline: Path):
     trained = tiny_pipeline
     for controller in ("baseline", "quality"):
@@ -43,6 +57,8 @@ def test_train_stages_write_every_output(tiny_pipeline: Path):
         assert set(metrics) == {"best_success_rate", "best_step", "final_success_rate", "wall_time_s", "env_steps_per_s"}
         assert metrics["best_step"] in (200, 400, 600)
         assert metrics["best_success_rate"] == max(float(r["success_rate"]) for r in rows)
+        best = max(rows, key=lambda r: (float(r["success_rate"]), float(r["mean_reward"])))  # first of equals
+        assert metrics["best_step"] == int(best["step"])
         assert metrics["env_steps_per_s"] > 0
     shown = dvc(trained, "metrics", "show").stdout
     assert "train_baseline.json" in shown and "best_success_rate" in shown

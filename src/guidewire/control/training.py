@@ -7,7 +7,7 @@ a stage runs)::
     checkpoint/model.zip    model at the last evaluation
     checkpoint/replay.pkl   its replay buffer
     checkpoint/state.json   curve rows, best so far, wall time, RNG states
-    best.zip                checkpoint with the highest success rate so far
+    best.zip                checkpoint with the highest success rate so far (ties: the highest mean reward)
     progress.json           steps done, speed, last success rate (read by the stage's progress bar)
     done.json               written once the run is complete
     failed.json             written if the run stopped on an error
@@ -20,6 +20,7 @@ the step count, so a resumed run is reproducible but not identical to an uninter
 from __future__ import annotations
 
 import json
+import math
 import os
 import pickle
 import random
@@ -112,6 +113,15 @@ class EvalCheckpointCallback(BaseCallback):
             self.bar.close()
 
 
+def is_better(row: dict[str, Any], best_success: float, best_reward: float) -> bool:
+    """Does an evaluation row beat the best so far? Success rate first; at equal success the controller's
+    own mean reward (for the quality reward: the gentler policy), so that a plateau at 100% keeps
+    improving the checkpoint instead of freezing the first one to reach it."""
+    if row["success_rate"] != best_success:
+        return row["success_rate"] > best_success
+    return row["mean_reward"] > best_reward
+
+
 class TrainingRun:
     """One controller's training in ``workdir``: start or resume, evaluate, checkpoint, finish."""
 
@@ -120,6 +130,7 @@ class TrainingRun:
         self.workdir, self.key = Path(workdir), key
         self.rows: list[dict[str, Any]] = []
         self.best_success = -1.0
+        self.best_reward = -math.inf
         self.best_step = 0
         self.wall_time_before_s = 0.0
         self._segment_start = time.perf_counter()
@@ -159,8 +170,8 @@ class TrainingRun:
         )
         row = curve_row(step, episodes)
         self.rows.append(row)
-        if row["success_rate"] > self.best_success:
-            self.best_success, self.best_step = row["success_rate"], step
+        if is_better(row, self.best_success, self.best_reward):
+            self.best_success, self.best_reward, self.best_step = row["success_rate"], row["mean_reward"], step
             model.save(self.workdir / "best.zip")
         return row
 
@@ -175,6 +186,7 @@ class TrainingRun:
             "step": model.num_timesteps,
             "rows": self.rows,
             "best_success": self.best_success,
+            "best_reward": self.best_reward,
             "best_step": self.best_step,
             "wall_time_s": self.elapsed_s(),
         }
@@ -195,6 +207,7 @@ class TrainingRun:
     def _resume(self, env: Monitor) -> SAC:
         state = json.loads((self.checkpoint_dir / "state.json").read_text())
         self.rows, self.best_success, self.best_step = state["rows"], state["best_success"], state["best_step"]
+        self.best_reward = state["best_reward"]
         self.wall_time_before_s = state["wall_time_s"]
         model = SAC.load(self.checkpoint_dir / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(self.checkpoint_dir / "replay.pkl")
