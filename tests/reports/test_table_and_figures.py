@@ -223,3 +223,13 @@ def test_figures_stage(logs: dict[str, Path], arch: Arch, tmp_path: Path) -> Non
     assert lc.stat().st_size > 0 and traj.stat().st_size > 0
     summary = read_rrd_summary(comparison)
     assert {"/controllers/baseline/tip", "/controllers/quality/tip", "/target"} <= set(summary["entities"])
+
+
+def test_learning_curves_mark_the_checkpoint_that_selection_keeps() -> None:
+    """The star goes where best.zip comes from: most successful, then most rewarded, then the earliest."""
+    from guidewire.reports.figures import _best_index
+
+    curve = pl.DataFrame({"step": [10, 20, 30, 40, 50], "success_rate": [0.5, 1.0, 0.9, 1.0, 1.0],
+                          "mean_reward": [0.9, 0.80, 0.95, 0.97, 0.97]})
+    assert _best_index(curve) == 3
+    assert _best_index(curve.drop("mean_reward")) == 1

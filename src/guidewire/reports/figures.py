@@ -110,6 +110,13 @@ def _controller_colour(index: int) -> str:
     return CONTROLLER_COLOURS[index % len(CONTROLLER_COLOURS)]
 
 
+def _best_index(curve: pl.DataFrame) -> int:
+    """The row checkpoint selection keeps: highest success rate, then highest mean reward, then the first."""
+    success = curve["success_rate"].to_list()
+    reward = curve["mean_reward"].to_list() if "mean_reward" in curve.columns else [0.0] * len(success)
+    return max(range(len(success)), key=lambda i: (success[i], reward[i]))
+
+
 def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: str | Path) -> None:
     """Fig. 2: success rate over training steps for each controller, and the mean contact force below it
     when every curve has ``mean_contact_force_mN``. The best evaluation of each curve is marked.
@@ -127,7 +134,7 @@ def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: 
         steps, success = frame["step"].to_numpy(), 100.0 * frame["success_rate"].to_numpy()
         success_ax.plot(steps, success, color=colour, lw=1.6, marker="o", ms=3, label=name)
         if len(steps):
-            best = int(np.argmax(success))  # the first of equal maxima, as checkpoint selection does
+            best = _best_index(frame)
             success_ax.scatter(steps[best], success[best], s=90, marker="*", color=colour, zorder=5,
                                edgecolor="black", linewidth=0.5,
                                label=f"{name} best: {success[best]:.1f}% at step {steps[best]:,}")
