@@ -48,6 +48,7 @@ controllers:
 # Soft actor-critic, shared by every controller (stable-baselines3 SAC). Learning rate, layers, batch and
 # warm-up are the authors' 2022 values; the rest are stable-baselines3 defaults (see README).
 sac:
+  algorithm: sac              # sac (the paper's), or crossq (sb3-contrib)
   net_arch: [255, 255, 255]
   learning_rate: 0.00199
   batch_size: 164
@@ -58,6 +59,8 @@ sac:
   ent_coef: auto
   train_freq: 2               # one gradient step every second environment step: the budget buys more episodes
   gradient_steps: 1
+  n_step_returns: 1           # one-step critic targets (plain SAC)
+  fused_adam: false           # per-tensor Adam (stable-baselines3's default)
 
 # Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
 # (README: the paper profile); the default fits `make repro` into 90 minutes on two cores.

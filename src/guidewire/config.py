@@ -236,8 +236,11 @@ class RewardWeights(Section):
 # sac, train, evaluate
 # --------------------------------------------------------------------------------------------------
 class SacConfig(Section):
-    """Soft actor-critic (stable-baselines3 ``SAC``); shared by every controller."""
+    """Soft actor-critic (stable-baselines3 ``SAC``, or sb3-contrib ``CrossQ``); shared by every controller."""
 
+    algorithm: Literal["sac", "crossq"]
+    """``sac``: the paper's SAC with target critics; ``crossq``: CrossQ (batch-renormalised critics,
+    no target networks; ``tau`` is then unused)."""
     net_arch: list[int] = Field(min_length=1)
     """Hidden layer sizes of actor and critics."""
     learning_rate: float = Field(gt=0, le=1)
@@ -258,6 +261,10 @@ class SacConfig(Section):
     """Environment steps between updates."""
     gradient_steps: int = Field(ge=1)
     """Gradient steps per update."""
+    n_step_returns: int = Field(ge=1, le=100)
+    """Critic targets over this many rewarded steps (1: the one-step target of plain SAC)."""
+    fused_adam: bool
+    """Adam's fused kernel for actor and critics: one pass over all parameters instead of one per tensor."""
 
     @model_validator(mode="after")
     def _positive_layers(self) -> SacConfig:

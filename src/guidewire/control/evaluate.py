@@ -44,7 +44,7 @@ class EvaluationSetup:
         arch = load_arch(self.arch_path)
         env = gym.make(guidewire.ENV_ID, params=params, controller=reward_controller(params, self.controller),
                        arch=arch, max_episode_steps=params.env.max_episode_steps)
-        return env, self.policy(env)
+        return env, self.policy(env, params)
 
     def checked_model_path(self) -> str:
         """The model file; one clear error when it is missing (before any output is opened)."""
@@ -52,15 +52,15 @@ class EvaluationSetup:
             raise ConfigError(f"{self.model_path}: model file not found (run the stage train@{self.controller})")
         return self.model_path
 
-    def policy(self, env: gym.Env) -> Policy:
+    def policy(self, env: gym.Env, params: Params) -> Policy:
         """The model's deterministic (mean) action, or the scripted heuristic."""
         if self.controller == HEURISTIC:
             from guidewire.env.heuristic import heuristic_policy
 
             return heuristic_policy(env)
-        from stable_baselines3 import SAC
+        from guidewire.control.training import algorithm_class
 
-        model = SAC.load(self.checked_model_path(), device="cpu")
+        model = algorithm_class(params.sac.algorithm).load(self.checked_model_path(), device="cpu")
 
         def act(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]

@@ -36,6 +36,7 @@ import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from tqdm import tqdm
 
 from guidewire.config import Params, to_plain
@@ -59,25 +60,39 @@ def make_training_env(params: Params, controller: str, arch: Arch) -> Monitor:
     return Monitor(TimeLimit(env, max_episode_steps=params.env.max_episode_steps))
 
 
-def make_sac(env: Monitor, params: Params, seed: int) -> SAC:
-    """SAC with every hyperparameter from ``params.sac``, on the CPU."""
+def algorithm_class(name: str) -> type[OffPolicyAlgorithm]:
+    """The stable-baselines3 class of ``sac.algorithm``: ``SAC`` or sb3-contrib's ``CrossQ``."""
+    if name == "crossq":
+        from sb3_contrib import CrossQ
+
+        return CrossQ
+    return SAC
+
+
+def make_sac(env: Monitor, params: Params, seed: int) -> OffPolicyAlgorithm:
+    """The ``sac.algorithm`` with every hyperparameter from ``params.sac``, on the CPU."""
     cfg = params.sac
-    return SAC(
+    policy_kwargs: dict[str, Any] = {"net_arch": list(cfg.net_arch)}
+    if cfg.fused_adam:
+        policy_kwargs["optimizer_kwargs"] = {"fused": True}
+    kwargs: dict[str, Any] = {"tau": cfg.tau} if cfg.algorithm == "sac" else {}
+    return algorithm_class(cfg.algorithm)(
         "MlpPolicy",
         env,
         learning_rate=cfg.learning_rate,
         buffer_size=cfg.buffer_size,
         learning_starts=cfg.learning_starts,
         batch_size=cfg.batch_size,
-        tau=cfg.tau,
         gamma=cfg.gamma,
         train_freq=cfg.train_freq,
         gradient_steps=cfg.gradient_steps,
+        n_steps=cfg.n_step_returns,
         ent_coef=cfg.ent_coef,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        policy_kwargs=policy_kwargs,
         seed=seed,
         device="cpu",
         verbose=0,
+        **kwargs,
     )
 
 
@@ -159,7 +174,7 @@ class TrainingRun:
         return self.wall_time_before_s + time.perf_counter() - self._segment_start
 
     # ------------------------------------------------------------------ steps of a run
-    def evaluate(self, model: SAC, step: int) -> dict[str, Any]:
+    def evaluate(self, model: OffPolicyAlgorithm, step: int) -> dict[str, Any]:
         """Evaluate deterministically on the fixed seeds, append the curve row, keep the best model."""
         def policy(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]
@@ -175,7 +190,7 @@ class TrainingRun:
             model.save(self.workdir / "best.zip")
         return row
 
-    def checkpoint(self, model: SAC) -> None:
+    def checkpoint(self, model: OffPolicyAlgorithm) -> None:
         """Model, replay buffer, curve rows and RNG states, replaced whole."""
         tmp = self.workdir / "checkpoint.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
@@ -204,12 +219,13 @@ class TrainingRun:
             "last_success_rate": last, "pid": os.getpid(),
         })
 
-    def _resume(self, env: Monitor) -> SAC:
+    def _resume(self, env: Monitor) -> OffPolicyAlgorithm:
         state = json.loads((self.checkpoint_dir / "state.json").read_text())
         self.rows, self.best_success, self.best_step = state["rows"], state["best_success"], state["best_step"]
         self.best_reward = state["best_reward"]
         self.wall_time_before_s = state["wall_time_s"]
-        model = SAC.load(self.checkpoint_dir / "model.zip", env=env, device="cpu")
+        model = algorithm_class(self.params.sac.algorithm).load(self.checkpoint_dir / "model.zip", env=env,
+                                                               device="cpu")
         model.load_replay_buffer(self.checkpoint_dir / "replay.pkl")
         rng = pickle.loads((self.checkpoint_dir / "rng.pkl").read_bytes())
         torch.set_rng_state(rng["torch"])
