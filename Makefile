@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup repro test bench clean-venv
+.PHONY: setup repro retrain verify readme test bench clean-venv
 
 setup: $(STAMP)
 
@@ -16,6 +16,20 @@ $(STAMP): requirements.lock pyproject.toml
 
 repro: setup
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+
+# Train every controller again from scratch (a fresh clone reuses the committed policies): without the
+# exported policies and the run directories every train stage is out of date and starts from step 0.
+retrain: setup
+	rm -rf data/train_runs data/models
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+
+# Re-run the cheap stages in a temporary copy and compare their outputs with dvc.lock.
+verify: setup
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python pipeline/verify.py
+
+# Rewrite the README's generated blocks (numbers) from the committed artifacts.
+readme: setup
+	$(BIN)/python pipeline/readme.py
 
 test: setup
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest

@@ -4,9 +4,12 @@ stages:
     deps:
       - pipeline/geometry.py
       - pipeline/_cli.py
+      - src/guidewire/__init__.py
       - src/guidewire/config.py
+      - src/guidewire/io.py
       - src/guidewire/geometry
-      - src/guidewire/reports/figures.py
+      - src/guidewire/recording
+      - src/guidewire/reports
     params:
       - geometry
     outs:
@@ -21,14 +24,17 @@ stages:
         python pipeline/train.py --controller ${key} --params params.yaml --arch data/geometry/arch.json
         --runs data/train_runs --models data/models --model-dir data/models/${key}
         --curve reports/curves/${key}.csv --metrics reports/metrics/train_${key}.json
+        --timing reports/timing/train_${key}.json
       deps:
         - pipeline/train.py
         - pipeline/_cli.py
         - data/geometry/arch.json
+        - src/guidewire/__init__.py
         - src/guidewire/config.py
         - src/guidewire/rewards.py
         - src/guidewire/control
         - src/guidewire/env
+        - src/guidewire/geometry
         - src/guidewire/sim
       params:
         - seed
@@ -38,7 +44,10 @@ stages:
         - train
         - controllers.${key}
       outs:
-        - data/models/${key}
+        - data/models/${key}:
+            cache: false
+        - reports/timing/train_${key}.json:
+            cache: false
       metrics:
         - reports/metrics/train_${key}.json:
             cache: false
@@ -59,9 +68,12 @@ stages:
         - pipeline/_cli.py
         - data/geometry/arch.json
         - data/models/${key}
+        - src/guidewire/__init__.py
         - src/guidewire/config.py
         - src/guidewire/rewards.py
+        - src/guidewire/control
         - src/guidewire/env
+        - src/guidewire/geometry
         - src/guidewire/sim
         - src/guidewire/recording
       params:
@@ -82,9 +94,12 @@ stages:
       - pipeline/evaluate.py
       - pipeline/_cli.py
       - data/geometry/arch.json
+      - src/guidewire/__init__.py
       - src/guidewire/config.py
       - src/guidewire/rewards.py
+      - src/guidewire/control
       - src/guidewire/env
+      - src/guidewire/geometry
       - src/guidewire/sim
       - src/guidewire/recording
     params:
@@ -104,7 +119,11 @@ stages:
     deps:
       - pipeline/criteria.py
       - pipeline/_cli.py
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
       - src/guidewire/criteria.py
+      - src/guidewire/geometry
       - src/guidewire/reports
       - src/guidewire/recording
       - data/rollouts/baseline.mcap
@@ -123,18 +142,26 @@ stages:
     cmd: >-
       python pipeline/figures.py --arch data/geometry/arch.json
       --curve baseline=reports/curves/baseline.csv --curve quality=reports/curves/quality.csv
+      --train-metrics baseline=reports/metrics/train_baseline.json
+      --train-metrics quality=reports/metrics/train_quality.json
       --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
       --learning-curves reports/figures/learning_curves.png --trajectories reports/figures/trajectories.png
       --comparison data/rollouts/comparison.rrd --params params.yaml
     deps:
       - pipeline/figures.py
       - pipeline/_cli.py
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/geometry
       - src/guidewire/reports
       - src/guidewire/criteria.py
       - src/guidewire/recording
       - data/geometry/arch.json
       - reports/curves/baseline.csv
       - reports/curves/quality.csv
+      - reports/metrics/train_baseline.json
+      - reports/metrics/train_quality.json
       - data/rollouts/baseline.mcap
       - data/rollouts/quality.mcap
     params:
@@ -146,6 +173,26 @@ stages:
       - reports/figures/trajectories.png:
           cache: false
       - data/rollouts/comparison.rrd
+
+  foxglove_layout:
+    cmd: >-
+      python pipeline/foxglove_layout.py --params params.yaml --arch data/geometry/arch.json
+      --layout foxglove/layout.json
+    deps:
+      - pipeline/foxglove_layout.py
+      - pipeline/_cli.py
+      - data/geometry/arch.json
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/geometry
+      - src/guidewire/recording
+    params:
+      - sim.max_translation_mm_s
+      - sim.max_rotation_rad_s
+    outs:
+      - foxglove/layout.json:
+          cache: false
 
 plots:
   - learning_curves:

@@ -25,7 +25,8 @@ def main() -> None:
     parser.add_argument("--models", default="data/models", help="parent of every controller's model folder")
     parser.add_argument("--model-dir", required=True, help="output: this controller's model folder")
     parser.add_argument("--curve", required=True, help="output: learning curve CSV")
-    parser.add_argument("--metrics", required=True, help="output: training metrics JSON")
+    parser.add_argument("--metrics", required=True, help="output: training metrics JSON (DVC metrics)")
+    parser.add_argument("--timing", help="output: wall time and speed of the run (not a DVC metric)")
     args = parser.parse_args()
 
     params = load_params(args.params)
@@ -39,7 +40,8 @@ def main() -> None:
     manager.ensure_started(args.controller)
     manager.wait(args.controller)
     metrics = export_run(manager.workdir(args.controller), Path(args.model_dir), Path(args.curve),
-                         Path(args.metrics), manager.key(args.controller))
+                         Path(args.metrics), manager.key(args.controller),
+                         Path(args.timing) if args.timing else None)
     print(f"{args.controller}: best success {metrics['best_success_rate']:.3f} at step {metrics['best_step']}, "
           f"{metrics['env_steps_per_s']:.0f} env steps/s")
 

@@ -1,7 +1,8 @@
 """Hand-made rollout logs in the ``guidewire.rollout/1`` schema, written with the real MCAP writer.
 
 Each episode is given by its tip positions (step 0 first) and its per-step translation velocities and
-forces, so that every criterion can be worked out by hand.
+forces, so that every criterion can be worked out by hand. A force of None is a missing one, as the
+recorder logs a step with a simulation error (``sim_error_at``).
 """
 
 from __future__ import annotations
@@ -24,13 +25,15 @@ class Episode:
 
     tips: Sequence[tuple[float, float]]
     translation_mm_s: Sequence[float | None]
-    force_uN: Sequence[float]
+    force_uN: Sequence[float | None]
     success: bool
     optimal_pathlength_mm: float
     centerline_mm: Sequence[float] | None = None
     target: tuple[float, float] = (10.0, 50.0)
     peak_uN: Sequence[float] | None = None
     seed: int = 0
+    sim_error_at: int | None = None
+    """The step (1..T) whose simulation blew up; it must be the last (the env truncates there)."""
     extra: dict = field(default_factory=dict)
 
 
@@ -38,8 +41,9 @@ def record(index: int, ep: Episode) -> EpisodeRecord:
     """The episode's rows in the rollout schema (every column, step-only columns null at step 0)."""
     n = len(ep.translation_mm_s)
     assert len(ep.tips) == n + 1 and len(ep.force_uN) == n
+    assert ep.sim_error_at in (None, n) and not (ep.success and ep.sim_error_at)
     centerline = ep.centerline_mm if ep.centerline_mm is not None else [1.0] * (n + 1)
-    peaks = ep.peak_uN if ep.peak_uN is not None else [1.5 * f for f in ep.force_uN]
+    peaks = ep.peak_uN if ep.peak_uN is not None else [None if f is None else 1.5 * f for f in ep.force_uN]
     rows = []
     for k, (x, y) in enumerate(ep.tips):
         last = k == n
@@ -53,24 +57,26 @@ def record(index: int, ep: Episode) -> EpisodeRecord:
             **dict.fromkeys(STEP_ONLY_COLUMNS),
         }
         if k > 0:
-            v, f = ep.translation_mm_s[k - 1], float(ep.force_uN[k - 1])
+            v, f, peak = ep.translation_mm_s[k - 1], ep.force_uN[k - 1], peaks[k - 1]
             row.update({
                 "action_translation": None if v is None else v / 50.0, "action_rotation": 0.0,
                 "translation_mm_s": v, "rotation_rad_s": 0.0,
-                "contact_force_uN": f, "peak_contact_force_uN": float(peaks[k - 1]),
+                "contact_force_uN": None if f is None else float(f),
+                "peak_contact_force_uN": None if peak is None else float(peak),
                 "contact_x_mm": [float(x)] if f else [], "contact_y_mm": [float(y)] if f else [],
                 "contact_uN": [f] if f else [], "valve_contact": False,
                 "reward": -0.005, "reward_step": -0.005, "reward_pathlength": 0.0, "reward_target": 0.0,
                 "reward_force": 0.0, "reward_valve": 0.0,
                 "is_success": ep.success and last, "terminated": ep.success and last,
-                "truncated": (not ep.success) and last, "sim_error": False,
+                "truncated": (not ep.success) and last, "sim_error": k == ep.sim_error_at,
             })
         rows.append({name: row[name] for name in STEP_SCHEMA})
     episode = {
         "episode": index, "seed": ep.seed, "target_x_mm": ep.target[0], "target_y_mm": ep.target[1],
         "start_tip_x_mm": float(ep.tips[0][0]), "start_tip_y_mm": float(ep.tips[0][1]),
         "optimal_pathlength_mm": ep.optimal_pathlength_mm, "steps": n, "success": ep.success,
-        "terminated": ep.success, "truncated": not ep.success, "sim_error": False, "total_reward": -0.005 * n,
+        "terminated": ep.success, "truncated": not ep.success, "sim_error": ep.sim_error_at is not None,
+        "total_reward": -0.005 * n,
     }
     return EpisodeRecord(episode, rows)
 
@@ -120,6 +126,28 @@ def one_step_episode() -> Episode:
         force_uN=[500.0],
         centerline_mm=[5.0, 4.0],
         success=True, optimal_pathlength_mm=8.0, seed=2, target=(0.0, 4.0),
+    )
+
+
+def creeping_push_episode() -> Episode:
+    """Fails after 50 mm/s moving 5 mm, a creeping 0.1 mm/s while the tip still moves 1 mm (forward motion
+    1 / (0.1 * 0.1) = 100), a stop while the tip springs on by 1 mm (no push: no value), 20 mm/s moving 2 mm."""
+    return Episode(
+        tips=[(0, 0), (0, 5), (0, 6), (0, 7), (0, 9)],
+        translation_mm_s=[50.0, 0.1, 0.0, 20.0],
+        force_uN=[0.0, 0.0, 0.0, 0.0],
+        success=False, optimal_pathlength_mm=30.0, seed=3,
+    )
+
+
+def blown_up_episode(logged_force_uN: float | None = None) -> Episode:
+    """Four steps of 2, 4 and 6 mN, then a blow-up at step 4 whose force is logged as ``logged_force_uN``:
+    None as the recorder logs it, 0.0 as logs before that change did."""
+    return Episode(
+        tips=[(0, 0), (0, 5), (0, 10), (0, 15), (0, 15)],
+        translation_mm_s=[50.0, 50.0, 50.0, 50.0],
+        force_uN=[2000.0, 4000.0, 6000.0, logged_force_uN],
+        success=False, optimal_pathlength_mm=30.0, seed=4, sim_error_at=4,
     )
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import json
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -13,6 +15,7 @@ import pytest
 import yaml
 
 from helpers import TINY, dvc, run
+from guidewire.criteria import CRITERIA
 from guidewire.recording import read_rollout, read_rrd_summary
 
 CONTROLLERS = ("baseline", "quality", "heuristic")
@@ -34,7 +37,9 @@ def test_every_step_of_every_episode_is_logged(rollouts):
         # T control steps plus the reset row per episode.
         per_episode = steps.group_by("episode").len().sort("episode")
         assert per_episode["len"].to_list() == (episodes.sort("episode")["steps"] + 1).to_list()
-        assert steps.filter(pl.col("step") > 0)["contact_force_uN"].null_count() == 0
+        # A force is logged for every control step but one with a simulation error (null: none measured).
+        later = steps.filter(pl.col("step") > 0)
+        assert later["contact_force_uN"].is_null().to_list() == later["sim_error"].to_list()
         assert rollout.metadata["controller"] == name
 
 
@@ -101,10 +106,50 @@ def test_criteria_and_figures_from_the_logs(tiny_pipeline):
         assert values["episodes"] == TINY["evaluate"]["episodes"]
         assert 0.0 <= values["success_rate"] <= 1.0
         assert values["navigation_time_s"] > 0
-    table = (tiny_pipeline / "reports/table1.md").read_text()
-    assert "Max. contact force" in table or "max contact force" in table.lower()
     for figure in ("learning_curves.png", "trajectories.png", "arch.png"):
         assert (tiny_pipeline / "reports/figures" / figure).read_bytes()[:4] == b"\x89PNG"
+
+
+def _table_rows(text: str) -> tuple[list[str], dict[str, list[str]]]:
+    """Header and rows (by metric label) of the first Markdown table in ``text`` (Table 1)."""
+    lines = [line for line in text.split("\n\n")[1].splitlines() if line.startswith("|")]
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
+    return cells[0], {row[0]: row[1:] for row in cells[2:]}
+
+
+def test_table_shows_the_numbers_of_criteria_json(tiny_pipeline):
+    """Every number of Table 1 (Markdown and CSV) is the value of reports/criteria.json it stands for."""
+    criteria = json.loads((tiny_pipeline / "reports/criteria.json").read_text())
+    header, rows = _table_rows((tiny_pipeline / "reports/table1.md").read_text())
+    columns = {name: header.index(name) - 1 for name in CONTROLLERS}
+    checked = 0
+    for name, column in columns.items():
+        values = criteria[name]
+        assert rows["Episodes"][column] == str(values["episodes"])
+        assert rows["Simulation errors (steps / episodes)"][column] == \
+            f"{values['sim_error_steps']} / {values['sim_error_episodes']}"
+        for criterion in CRITERIA:
+            cell, mean, ci = rows[criterion.label][column], values[criterion.key], values.get(f"{criterion.key}_ci95")
+            if mean is None:
+                assert cell == "–", (name, criterion.key)
+                continue
+            numbers = [float(x) for x in re.findall(r"-?\d+\.\d+", cell)]
+            if criterion.key == "success_rate":
+                assert numbers == pytest.approx([100 * mean, 100 * ci[0], 100 * ci[1]], abs=0.05), cell
+            elif ci is None:
+                assert numbers == pytest.approx([mean], abs=0.005), (name, criterion.key, cell)
+            else:
+                assert numbers == pytest.approx([mean, (ci[1] - ci[0]) / 2], abs=0.005), (name, criterion.key, cell)
+            checked += 1
+    assert checked >= 3 * 10
+    with open(tiny_pipeline / "reports/table1.csv") as f:
+        by_metric = {row["metric"]: row for row in csv.DictReader(f)}
+    for name in CONTROLLERS:
+        for criterion in CRITERIA:
+            mean = criteria[name][criterion.key]
+            cell = by_metric[criterion.key][name]
+            assert (cell == "") if mean is None else (float(cell) == pytest.approx(mean, abs=1e-6)), criterion.key
+        assert int(by_metric["sim_error_steps"][name]) == criteria[name]["sim_error_steps"]
 
 
 def test_params_change_shows_in_metrics_diff(tiny_pipeline, tmp_path):

@@ -8,28 +8,51 @@ log's ``params.sim.control_dt_s`` (default 1/7.5 s).
 | criterion (key) | per | definition |
 |---|---|---|
 | `success_rate` | episode | fraction of episodes whose ``success`` is true; 95% Wilson interval |
-| `mean_contact_force_mN` | episode | mean over steps 1..T of ``contact_force_uN`` / 1000 (the step's total wall force, mean over its substeps) |
-| `max_contact_force_mN` | episode | max over steps 1..T of ``contact_force_uN`` / 1000 |
-| `peak_contact_force_mN` | episode | max over steps 1..T of ``peak_contact_force_uN`` / 1000 (the substep peak; not in the paper) |
+| `mean_contact_force_mN` | episode | mean over the steps 1..T with a force of ``contact_force_uN`` / 1000 (the step's total wall force, mean over its substeps) |
+| `max_contact_force_mN` | episode | max over the steps 1..T with a force of ``contact_force_uN`` / 1000 |
+| `peak_contact_force_mN` | episode | max over the steps 1..T with a force of ``peak_contact_force_uN`` / 1000 (the substep peak; not in the paper) |
 | `tip_path_length_mm` | episode | sum over steps k = 1..T of abs(tip_k - tip_(k-1)), the step-0 tip included as k - 1 |
 | `path_length_ratio` | episode | ``tip_path_length_mm`` / ``optimal_pathlength_mm`` (undefined if the optimal path is 0) |
 | `std_translation_mm_s` | episode | population std (ddof = 0) of ``translation_mm_s`` over steps 1..T |
 | `n_withdrawals` | episode | number of withdrawals (0 if none) |
 | `withdrawal_distance_mm` | withdrawal | sum over the withdrawal's steps of abs(``translation_mm_s``) · Δt: wire retracted at the base |
 | `navigation_time_s` | episode | T · Δt |
-| `forward_motion` | step | abs(tip_k - tip_(k-1)) / (``translation_mm_s``_k · Δt), only for steps with ``translation_mm_s`` >= ``FORWARD_MIN_SPEED_MM_S`` |
+| `forward_motion_all_pushes` | step | abs(tip_k - tip_(k-1)) / (``translation_mm_s``_k · Δt) for every step with ``translation_mm_s`` > 0 (the paper's definition) |
+| `forward_motion` | step | the same ratio, only for steps with ``translation_mm_s`` >= ``FORWARD_MIN_SPEED_MM_S`` (our robust variant) |
+| `forward_motion_median` | step | the median (not the mean) of the ``forward_motion_all_pushes`` values |
 | `centerline_distance_mm` | step | ``centerline_distance_mm`` of steps 1..T |
+| `sim_error_steps`, `sim_error_episodes` | count | steps with ``sim_error`` and episodes with a ``sim_error`` step (not averaged: totals) |
 
 **Withdrawal.** One withdrawal is a maximal run of consecutive steps of an episode with
 ``translation_mm_s <= -WITHDRAWAL_MIN_SPEED_MM_S``; a step at a slower pull (or a push) ends it.
+
+**Forward motion: which value compares with the paper.** The paper defines forward motion as
+abs(Δtip) / (v_trans · Δt) and, like the withdrawal and centerline distances, averages it over all its
+values; it names no speed threshold. The plain mean over every push (``forward_motion_all_pushes``) is
+therefore the paper's definition, and it is the one Table 1 sets beside the paper's 1.20 / 1.01.
+Only pushes (v_trans > 0) enter any variant: at v_trans = 0 the ratio is undefined, and for a pull it is
+negative and measures a withdrawal, not forward motion. The ratio's denominator goes to zero with the
+push speed, so a few slow pushes (a policy's jitter around zero while the tip still moves, by relaxation
+or rotation) can dominate the plain mean: 1 mm of tip motion at 0.1 mm/s counts as 75 at Δt = 1/7.5 s.
+``forward_motion`` leaves out pushes below :data:`FORWARD_MIN_SPEED_MM_S` (10% of the speed limit) and
+``forward_motion_median`` takes the median of the plain values; both are robust variants of ours, not
+the paper's numbers. Where the plain mean is far from them, slow pushes make the difference.
+
+**Simulation errors.** A numerically blown-up step (``sim_error``) measured no force: the log records its
+``contact_force_uN`` and ``peak_contact_force_uN`` as null (logs from before that change hold 0 there, so
+the force of a ``sim_error`` step is treated as missing whatever the log holds). The force criteria are
+computed over the steps with a force, and such steps are counted apart in ``sim_error_steps`` (and their
+episodes in ``sim_error_episodes``) instead of counting as gentle steps. Every other criterion keeps the
+step (its tip is the last valid one, as the env reports it).
 
 **Aggregation** (as the paper): criteria marked *withdrawal* or *step* are averaged over all their values,
 pooled over the episodes; the *episode* ones are averaged over the episodes. Every criterion is reported
 over all episodes (failed ones included) and, under ``successful``, over the successful episodes only;
 with its spread ``<key>_std`` (sample std, ddof = 1, over the episodes or the pooled values), a 95%
 confidence interval of the mean ``<key>_ci95`` (normal approximation, mean ± 1.96 · std / sqrt(n)) and
-the number of values ``<key>_n``. A value that does not exist (no withdrawals at all, fewer than two values
-for a spread) is ``None``. Missing (null) step values, as a simulation blow-up records them, are skipped.
+the number of values ``<key>_n``; a median has only ``<key>_n``. A value that does not exist (no
+withdrawals at all, fewer than two values for a spread) is ``None``. Missing (null) step values, as a
+simulation blow-up records them, are skipped.
 """
 
 from __future__ import annotations
@@ -68,6 +91,8 @@ class Criterion:
     """Averaged over all values pooled over episodes (else per episode, then over episodes)."""
     in_paper: bool = True
     """A row of the paper's Tab. 1 (else one of our extras)."""
+    median: bool = False
+    """Reported as the median of its values (no spread, no interval), not the mean."""
 
 
 CRITERIA: tuple[Criterion, ...] = (
@@ -79,7 +104,10 @@ CRITERIA: tuple[Criterion, ...] = (
     Criterion("n_withdrawals", "Number withdrawals"),
     Criterion("withdrawal_distance_mm", "Withdrawal distance [mm]", pooled=True),
     Criterion("navigation_time_s", "Total navigation time [s]"),
-    Criterion("forward_motion", "Forward motion", pooled=True),
+    Criterion("forward_motion_all_pushes", "Forward motion (all pushes; the paper's definition)", pooled=True),
+    Criterion("forward_motion", "Forward motion (pushes ≥ 5 mm/s)", pooled=True, in_paper=False),
+    Criterion("forward_motion_median", "Forward motion, median (all pushes)", pooled=True, in_paper=False,
+              median=True),
     Criterion("centerline_distance_mm", "Distance centerlines [mm]", pooled=True),
     Criterion("peak_contact_force_mN", "Peak contact force (substep) [mN]", in_paper=False),
     Criterion("tip_path_length_mm", "Tip path length [mm]", in_paper=False),
@@ -88,6 +116,8 @@ CRITERIA: tuple[Criterion, ...] = (
 
 EPISODE_KEYS = tuple(c.key for c in CRITERIA if not c.pooled and c.key != "success_rate")
 """Criteria with one value per episode (columns of :func:`episode_criteria`)."""
+COUNT_KEYS = ("sim_error_steps", "sim_error_episodes")
+"""Totals beside the criteria: steps and episodes with a simulation error (their force is missing)."""
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -107,16 +137,18 @@ def control_dt_s(metadata: Mapping[str, str]) -> float:
 def step_criteria(rollout: Rollout, dt_s: float | None = None) -> pl.DataFrame:
     """The control steps 1..T of every episode with the per-step quantities of the criteria.
 
-    Columns: ``episode``, ``step``, ``translation_mm_s``, ``contact_force_mN``, ``peak_contact_force_mN``,
-    ``centerline_distance_mm``, ``tip_step_mm`` (abs(tip_k - tip_(k-1)) [mm]), ``withdrawing`` (bool),
-    ``withdrawal`` (index of the step's withdrawal within its episode, 1.., null when not withdrawing)
-    and ``forward_motion`` (null for steps below :data:`FORWARD_MIN_SPEED_MM_S`).
+    Columns: ``episode``, ``step``, ``translation_mm_s``, ``sim_error`` (bool), ``contact_force_mN`` and
+    ``peak_contact_force_mN`` (null for a ``sim_error`` step), ``centerline_distance_mm``, ``tip_step_mm``
+    (abs(tip_k - tip_(k-1)) [mm]), ``withdrawing`` (bool), ``withdrawal`` (index of the step's withdrawal
+    within its episode, 1.., null when not withdrawing), ``forward_motion_all_pushes`` (null unless the
+    step pushes) and ``forward_motion`` (null for steps below :data:`FORWARD_MIN_SPEED_MM_S`).
 
     :param rollout: the rollout (steps table in the rollout schema).
     :param dt_s: Δt [s]; default from the rollout's metadata.
     """
     dt = control_dt_s(rollout.metadata) if dt_s is None else dt_s
     v = pl.col("translation_mm_s")
+    measured = ~pl.col("sim_error")
     withdrawing = pl.col("withdrawing")
     previous = withdrawing.shift(1, fill_value=False).over("episode")
     return (
@@ -127,16 +159,21 @@ def step_criteria(rollout: Rollout, dt_s: float | None = None) -> pl.DataFrame:
         )
         .filter(pl.col("step") >= 1)
         .with_columns(
-            contact_force_mN=pl.col("contact_force_uN") / 1000.0,
-            peak_contact_force_mN=pl.col("peak_contact_force_uN") / 1000.0,
+            sim_error=pl.col("sim_error").fill_null(False),
+        )
+        .with_columns(
+            contact_force_mN=pl.when(measured).then(pl.col("contact_force_uN") / 1000.0),
+            peak_contact_force_mN=pl.when(measured).then(pl.col("peak_contact_force_uN") / 1000.0),
             withdrawing=(v <= -WITHDRAWAL_MIN_SPEED_MM_S).fill_null(False),
+            forward_motion_all_pushes=pl.when(v > 0).then(pl.col("tip_step_mm") / (v * dt)),
             forward_motion=pl.when(v >= FORWARD_MIN_SPEED_MM_S).then(pl.col("tip_step_mm") / (v * dt)),
         )
         .with_columns(
             withdrawal=pl.when(withdrawing).then((withdrawing & ~previous).cum_sum().over("episode")),
         )
-        .select("episode", "step", "translation_mm_s", "contact_force_mN", "peak_contact_force_mN",
-                "centerline_distance_mm", "tip_step_mm", "withdrawing", "withdrawal", "forward_motion")
+        .select("episode", "step", "translation_mm_s", "sim_error", "contact_force_mN", "peak_contact_force_mN",
+                "centerline_distance_mm", "tip_step_mm", "withdrawing", "withdrawal", "forward_motion_all_pushes",
+                "forward_motion")
     )
 
 
@@ -222,6 +259,13 @@ def summarise(values: pl.Series, key: str) -> dict[str, Any]:
     return {key: mean, f"{key}_std": std, f"{key}_ci95": ci, f"{key}_n": n}
 
 
+def summarise_median(values: pl.Series, key: str) -> dict[str, Any]:
+    """Median and count of ``values`` (nulls skipped): ``{key: median, key_n: n}``; None if there are none."""
+    values = values.cast(pl.Float64).fill_nan(None).drop_nulls()
+    n = values.len()
+    return {key: _float(values.median()) if n else None, f"{key}_n": n}
+
+
 def _summary(episodes: pl.DataFrame, steps: pl.DataFrame, dt_s: float) -> dict[str, Any]:
     """The criteria of the given episodes (and their steps), every key of :data:`CRITERIA`."""
     n = episodes.height
@@ -231,12 +275,16 @@ def _summary(episodes: pl.DataFrame, steps: pl.DataFrame, dt_s: float) -> dict[s
     out["success_rate_ci95"] = list(wilson_interval(successes, n)) if n else None
     pooled = {
         "withdrawal_distance_mm": withdrawals(steps, dt_s)["distance_mm"],
+        "forward_motion_all_pushes": steps["forward_motion_all_pushes"],
         "forward_motion": steps["forward_motion"],
+        "forward_motion_median": steps["forward_motion_all_pushes"],
         "centerline_distance_mm": steps["centerline_distance_mm"],
     }
     for criterion in CRITERIA[1:]:
         values = pooled[criterion.key] if criterion.pooled else episodes[criterion.key]
-        out.update(summarise(values, criterion.key))
+        out.update((summarise_median if criterion.median else summarise)(values, criterion.key))
+    out["sim_error_steps"] = int(steps["sim_error"].sum())
+    out["sim_error_episodes"] = int(steps.filter(pl.col("sim_error"))["episode"].n_unique())
     return out
 
 
@@ -293,6 +341,7 @@ def dumps_criteria(criteria: Mapping[str, Any], digits: int = 6) -> str:
 
 
 __all__ = [
+    "COUNT_KEYS",
     "CRITERIA",
     "Criterion",
     "DEFAULT_CONTROL_DT_S",
@@ -307,6 +356,7 @@ __all__ = [
     "read_logs",
     "step_criteria",
     "summarise",
+    "summarise_median",
     "wilson_interval",
     "withdrawals",
 ]

@@ -1,5 +1,5 @@
 """The criteria against hand-computed numbers on synthetic logs written with the real MCAP writer, and
-plausibility on a short real rollout of the env."""
+on a short real rollout of the env against the same criteria recomputed independently with numpy."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import polars as pl
 import pytest
 
 import guidewire
@@ -17,6 +18,8 @@ from guidewire.config import ConfigError
 from guidewire.criteria import (
     CRITERIA,
     DEFAULT_CONTROL_DT_S,
+    FORWARD_MIN_SPEED_MM_S,
+    WITHDRAWAL_MIN_SPEED_MM_S,
     compute_criteria,
     criteria_json,
     dumps_criteria,
@@ -26,12 +29,22 @@ from guidewire.criteria import (
     wilson_interval,
     withdrawals,
 )
-from guidewire.env.heuristic import HeuristicController
+from guidewire.env.heuristic import BACKUP_STEPS, heuristic_policy
 from guidewire.geometry import Arch
-from guidewire.recording import McapRolloutWriter, Rollout, read_rollout, rollout_episodes
+from guidewire.recording import (
+    EpisodeRecord,
+    McapRolloutWriter,
+    Rollout,
+    RolloutRecorder,
+    read_rollout,
+    rollout_episodes,
+)
+from guidewire.recording.schema import episodes_frame, steps_frame
 from synthetic_logs import (
     DT_S,
     Episode,
+    blown_up_episode,
+    creeping_push_episode,
     failed_free_episode,
     one_step_episode,
     three_episodes,
@@ -129,6 +142,91 @@ def test_spreads_and_intervals(criteria: dict) -> None:
     assert criteria["forward_motion_std"] == pytest.approx(np.std([1, 1.5, 1, 1, 1, 1], ddof=1))
 
 
+def test_forward_motion_variants_by_hand(criteria: dict) -> None:
+    # Every push: the six of the cut plus episode 0's 3 mm/s push at step 8, whose tip did not move (0).
+    all_pushes = [1.0, 1.5, 0.0, 1.0, 1.0, 1.0, 1.0]
+    assert criteria["forward_motion_all_pushes"] == pytest.approx(6.5 / 7)
+    assert criteria["forward_motion_all_pushes_n"] == 7
+    assert criteria["forward_motion_all_pushes_std"] == pytest.approx(np.std(all_pushes, ddof=1))
+    assert criteria["forward_motion_median"] == 1.0 and criteria["forward_motion_median_n"] == 7
+    assert "forward_motion_median_ci95" not in criteria  # a median has no normal-approximation interval
+    assert criteria["forward_motion"] == pytest.approx(6.5 / 6)  # the cut value is unchanged
+    ok = criteria["successful"]  # episodes 0 and 2: 1.0, 1.5, 0.0, 1.0
+    assert ok["forward_motion_all_pushes"] == pytest.approx(3.5 / 4)
+    assert ok["forward_motion_median"] == pytest.approx(1.0)
+
+
+def test_a_creeping_push_dominates_only_the_plain_mean(tmp_path: Path, arch: Arch) -> None:
+    c = compute_criteria(write_and_read(tmp_path / "creep.mcap", arch, [creeping_push_episode()]))
+    # 5 / (50 * 0.1) = 1, 1 / (0.1 * 0.1) = 100, 2 / (20 * 0.1) = 1; the stop has no value.
+    assert c["forward_motion_all_pushes"] == pytest.approx(102 / 3) and c["forward_motion_all_pushes_n"] == 3
+    assert c["forward_motion_median"] == pytest.approx(1.0)
+    assert c["forward_motion"] == pytest.approx(1.0) and c["forward_motion_n"] == 2
+
+
+@pytest.mark.parametrize("logged", [None, 0.0], ids=["null-as-recorded", "zero-in-an-old-log"])
+def test_a_blown_up_step_has_no_force_and_is_counted(tmp_path: Path, arch: Arch, logged: float | None) -> None:
+    episodes = [blown_up_episode(logged), failed_free_episode()]
+    c = compute_criteria(write_and_read(tmp_path / "blown.mcap", arch, episodes))
+    assert c["sim_error_steps"] == 1 and c["sim_error_episodes"] == 1
+    # Episode 0: the mean of 2, 4 and 6 mN over its three steps with a force, not (2 + 4 + 6 + 0) / 4.
+    table = episode_criteria(read_rollout(tmp_path / "blown.mcap"))
+    assert table["mean_contact_force_mN"].to_list() == pytest.approx([4.0, 0.0])
+    assert table["max_contact_force_mN"].to_list() == pytest.approx([6.0, 0.0])
+    assert table["peak_contact_force_mN"].to_list() == pytest.approx([9.0, 0.0])
+    assert c["mean_contact_force_mN"] == pytest.approx(2.0) and c["mean_contact_force_mN_n"] == 2
+    assert c["navigation_time_s"] == pytest.approx((0.4 + 0.3) / 2)  # the blown-up step still took its time
+    assert c["successful"]["sim_error_steps"] == 0 and c["successful"]["sim_error_episodes"] == 0
+    clean = compute_criteria(write_and_read(tmp_path / "clean.mcap", arch, [failed_free_episode()]))
+    assert clean["sim_error_steps"] == 0 and clean["sim_error_episodes"] == 0
+
+
+def _blown_up_record(env: gym.Env) -> EpisodeRecord:
+    """Three full pushes of the real env, then a fourth step blown up on purpose (NaN velocities)."""
+    u = env.unwrapped
+    recorder = RolloutRecorder()
+    _, info = env.reset(seed=0)
+    recorder.start_episode(0, env, info)
+    for _ in range(3):
+        recorder.record_step(np.array([1.0, 0.0]), *env.step(np.array([1.0, 0.0]))[1:], env)
+    for body in u.sim.space.bodies:
+        if body.body_type == body.DYNAMIC:
+            body.velocity = (math.nan, math.nan)
+    _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0]))
+    assert truncated and info["sim_error"] and info["contact_force_uN"] == 0.0  # the env's number for the reward
+    recorder.record_step(np.array([1.0, 0.0]), reward, terminated, truncated, info, env)
+    return recorder.end_episode()
+
+
+def _assert_blown_up_step_has_no_force(rollout: Rollout) -> None:
+    last = rollout.steps.filter(pl.col("step") == 4).row(0, named=True)
+    assert last["sim_error"] and last["contact_force_uN"] is None and last["peak_contact_force_uN"] is None
+    assert last["contact_uN"] == []
+    assert rollout.steps.filter(pl.col("step").is_between(1, 3))["contact_force_uN"].null_count() == 0
+    c = compute_criteria(rollout)
+    assert c["sim_error_steps"] == 1 and c["sim_error_episodes"] == 1
+    assert episode_criteria(rollout)["mean_contact_force_mN"][0] == pytest.approx(
+        rollout.steps.filter(pl.col("step").is_between(1, 3))["contact_force_uN"].mean() / 1000.0)
+
+
+def test_the_recorder_logs_a_blown_up_step_without_force() -> None:
+    """The real env blown up on purpose: the recorder's rows hold null forces and one sim_error step."""
+    env = gym.make(guidewire.ENV_ID, params=ROOT / "params.yaml", max_episode_steps=200)
+    record = _blown_up_record(env)
+    _assert_blown_up_step_has_no_force(Rollout(steps=steps_frame(record.steps),
+                                               episodes=episodes_frame([record.episode])))
+
+
+def test_a_blown_up_episode_round_trips_through_mcap(tmp_path: Path) -> None:
+    """The same episode through the MCAP writer and reader (its wire points are null after the blow-up)."""
+    env = gym.make(guidewire.ENV_ID, params=ROOT / "params.yaml", max_episode_steps=200)
+    u = env.unwrapped
+    path = tmp_path / "blown.mcap"
+    with McapRolloutWriter(path, arch=u.arch, params=u.params, controller="quality") as log:
+        log.write_episode(_blown_up_record(env))
+    _assert_blown_up_step_has_no_force(read_rollout(path))
+
+
 def test_wilson_interval_edges() -> None:
     assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
     lo, hi = wilson_interval(963, 1000)
@@ -195,30 +293,64 @@ def test_criteria_json_keeps_the_order(rollout: Rollout) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- real env
-class ReplanOnReset(gym.Wrapper):
-    """Gives the scripted controller a fresh route to every episode's target."""
+def _numpy_criteria(rollout: Rollout, dt: float) -> dict[str, float]:
+    """The criteria of a rollout recomputed episode by episode with numpy from the logged columns alone."""
+    per_episode: dict[str, list[float]] = {k: [] for k in (
+        "mean_contact_force_mN", "max_contact_force_mN", "path_length_ratio", "std_translation_mm_s",
+        "n_withdrawals", "navigation_time_s")}
+    distances: list[float] = []
+    forward_all: list[np.ndarray] = []
+    forward_cut: list[np.ndarray] = []
+    centerline: list[np.ndarray] = []
+    for episode in rollout.episodes.sort("episode").iter_rows(named=True):
+        rows = rollout.steps.filter(pl.col("episode") == episode["episode"]).sort("step")
+        tip = rows.select("tip_x_mm", "tip_y_mm").to_numpy()
+        v = rows["translation_mm_s"].to_numpy()[1:]
+        force = rows["contact_force_uN"].to_numpy()[1:] / 1000.0
+        tip_step = np.hypot(*np.diff(tip, axis=0).T)
+        per_episode["mean_contact_force_mN"].append(float(np.mean(force)))
+        per_episode["max_contact_force_mN"].append(float(np.max(force)))
+        per_episode["path_length_ratio"].append(tip_step.sum() / episode["optimal_pathlength_mm"])
+        per_episode["std_translation_mm_s"].append(float(np.std(v)))
+        per_episode["navigation_time_s"].append(len(v) * dt)
+        pulling = v <= -WITHDRAWAL_MIN_SPEED_MM_S
+        runs = 0
+        for k in range(len(v)):
+            if pulling[k] and (k == 0 or not pulling[k - 1]):
+                runs += 1
+                distances.append(0.0)
+            if pulling[k]:
+                distances[-1] += abs(v[k]) * dt
+        per_episode["n_withdrawals"].append(runs)
+        forward_all.append(tip_step[v > 0] / (v[v > 0] * dt))
+        forward_cut.append(tip_step[v >= FORWARD_MIN_SPEED_MM_S] / (v[v >= FORWARD_MIN_SPEED_MM_S] * dt))
+        centerline.append(rows["centerline_distance_mm"].to_numpy()[1:])
+    out = {k: float(np.mean(values)) for k, values in per_episode.items()}
+    out["withdrawal_distance_mm"] = float(np.mean(distances))
+    out["forward_motion_all_pushes"] = float(np.mean(np.concatenate(forward_all)))
+    out["forward_motion_median"] = float(np.median(np.concatenate(forward_all)))
+    out["forward_motion"] = float(np.mean(np.concatenate(forward_cut)))
+    out["centerline_distance_mm"] = float(np.mean(np.concatenate(centerline)))
+    out["withdrawals"] = distances  # type: ignore[assignment]
+    return out
 
-    def reset(self, **kwargs):
-        result = self.env.reset(**kwargs)
-        self.controller = HeuristicController(self.env.unwrapped)
-        return result
 
-
-def test_real_heuristic_rollout_is_plausible(tmp_path: Path) -> None:
-    env = ReplanOnReset(gym.make(guidewire.ENV_ID, params=ROOT / "params.yaml", max_episode_steps=200))
+def test_real_heuristic_rollout_matches_a_numpy_recomputation(tmp_path: Path) -> None:
+    env = gym.make(guidewire.ENV_ID, params=ROOT / "params.yaml", max_episode_steps=200)
     u = env.unwrapped
     path = tmp_path / "heuristic.mcap"
     with McapRolloutWriter(path, arch=u.arch, params=u.params, controller="heuristic") as log:
-        rollout_episodes(env, lambda obs: env.controller.act(), [0, 1], writers=[log], progress=False)
-    c = compute_criteria(read_rollout(path))
+        rollout_episodes(env, heuristic_policy(env), [0, 1], writers=[log], progress=False)
+    rollout = read_rollout(path)
+    c = compute_criteria(rollout)
     assert c["episodes"] == 2 and c["control_dt_s"] == pytest.approx(1 / 7.5)
-    for key in PAPER_KEYS:
-        assert c[key] is not None and math.isfinite(c[key]), key
-    assert 0.5 < c["forward_motion"] < 1.6  # the tip mostly follows the base
-    assert c["path_length_ratio"] > 0.8  # the tip cannot beat the centerline path by much
-    assert 0.0 < c["mean_contact_force_mN"] <= c["max_contact_force_mN"] <= c["peak_contact_force_mN"]
-    assert 0.0 <= c["centerline_distance_mm"] < 9.0  # inside the aorta's 18 mm lumen
-    assert 0.0 < c["navigation_time_s"] <= 200 / 7.5
-    # The heuristic backs up for 5 full-speed steps at a time: each withdrawal is 5 * 50 / 7.5 mm.
-    if c["n_withdrawals"] > 0:
-        assert c["withdrawal_distance_mm"] == pytest.approx(5 * 50 / 7.5, rel=0.05)
+    assert c["sim_error_steps"] == 0 and rollout.steps["contact_force_uN"].null_count() == 2  # the step-0 rows
+    expected = _numpy_criteria(rollout, c["control_dt_s"])
+    for key in PAPER_KEYS[1:] + ("forward_motion_all_pushes", "forward_motion_median"):
+        assert c[key] == pytest.approx(expected[key], rel=1e-9), key
+    assert c["success_rate"] == rollout.episodes["success"].mean()
+    assert c["mean_contact_force_mN"] > 0.0  # the arch is not navigated without touching a wall
+    # These seeds do get stuck: the heuristic backs up BACKUP_STEPS full-speed steps at a time, so every
+    # withdrawal is 5 * 50 mm/s * (1 / 7.5) s = 33.3 mm, and the count check cannot pass vacuously.
+    assert c["n_withdrawals"] >= 1.0 and len(expected["withdrawals"]) == c["withdrawal_distance_mm_n"]
+    assert expected["withdrawals"] == pytest.approx([BACKUP_STEPS * 50.0 / 7.5] * len(expected["withdrawals"]))

@@ -8,6 +8,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+import shapely
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -110,6 +111,28 @@ def test_reward_terms_by_name_and_weights(params, arch):
             if terminated or truncated:
                 break
     assert seen_force, "pushing 60 steps into the arch should touch a wall"
+
+
+def test_valve_contact_costs_only_the_quality_controller(params, arch):
+    """A straight full push from the insertion point runs round the arch and down the ascending aorta into
+    the valve region (its lowest 25 mm) after about 35 steps: the contact must be seen and charged."""
+    flags, valve_rewards = {}, {}
+    for controller in ("quality", "baseline"):
+        env = AorticArchEnv(params=params, controller=controller, arch=arch)
+        env.reset(seed=0)
+        flags[controller], valve_rewards[controller] = [], []
+        for _ in range(45):
+            _, _, terminated, truncated, info = env.step(np.array([1.0, 0.0]))
+            flags[controller].append(info["valve_contact"])
+            valve_rewards[controller].append(info["reward_valve"])
+            assert not (terminated or truncated)
+        tip = info["tip_mm"]
+        assert shapely.contains_xy(shapely.Polygon(arch.valve_polygon).buffer(5.0), tip[0], tip[1])
+    assert flags["quality"] == flags["baseline"]  # the physics does not depend on the reward
+    touching = flags["quality"]
+    assert sum(touching) >= 5 and not any(touching[:20])  # it takes the arch first: no contact near the start
+    assert valve_rewards["quality"] == [-0.1 if f else 0.0 for f in touching]
+    assert valve_rewards["baseline"] == [0.0] * len(touching)
 
 
 def test_pathlength_reward_is_the_change_of_path_length(env):

@@ -225,11 +225,20 @@ def test_figures_stage(logs: dict[str, Path], arch: Arch, tmp_path: Path) -> Non
     assert {"/controllers/baseline/tip", "/controllers/quality/tip", "/target"} <= set(summary["entities"])
 
 
-def test_learning_curves_mark_the_checkpoint_that_selection_keeps() -> None:
-    """The star goes where best.zip comes from: most successful, then most rewarded, then the earliest."""
-    from guidewire.reports.figures import _best_index
+def test_learning_curves_mark_the_checkpoint_the_run_kept(tmp_path: Path) -> None:
+    """The star goes where best_step of the training metrics says (what selection kept), not to a rule of
+    its own: here the kept step is not the curve's maximum."""
+    from guidewire.reports.curves import read_best_step
 
     curve = pl.DataFrame({"step": [10, 20, 30, 40, 50], "success_rate": [0.5, 1.0, 0.9, 1.0, 1.0],
                           "mean_reward": [0.9, 0.80, 0.95, 0.97, 0.97]})
-    assert _best_index(curve) == 3
-    assert _best_index(curve.drop("mean_reward")) == 1
+    metrics = tmp_path / "train_quality.json"
+    metrics.write_text('{"best_success_rate": 1.0, "best_step": 40}')
+    marks = plot_learning_curves({"quality": curve, "baseline": curve}, tmp_path / "lc.png",
+                                 {"quality": read_best_step(metrics)})
+    assert marks == {"quality": (40, 100.0)}
+    with pytest.raises(ConfigError, match="best_step 45 is not a step"):
+        plot_learning_curves({"quality": curve}, tmp_path / "lc2.png", {"quality": 45})
+    metrics.write_text('{"best_step": "40"}')
+    with pytest.raises(ConfigError, match="best_step missing or not an integer"):
+        read_best_step(metrics)

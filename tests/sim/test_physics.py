@@ -1,14 +1,18 @@
-"""Physics invariants with numbers: free advance, mirrored tip, known contact force, elements in and out."""
+"""Physics invariants with numbers: free advance, mirrored tip, known contact force (resting and sliding with
+friction), elements in and out."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pymunk
 import pytest
 from sim_vessels import sim_config, straight_vessel
 
 from guidewire.sim import Vessel, WireSim
+from guidewire.sim.contact import ContactRecorder
+from guidewire.sim.wire import WALL_COLLISION_TYPE, WALL_FRICTION, WALL_RADIUS_MM, WIRE_COLLISION_TYPE_BASE
 
 
 def settle(sim: WireSim, steps: int = 10) -> None:
@@ -129,3 +133,91 @@ def test_pushing_into_the_bend_gives_millinewton_forces(bent: Vessel, cfg) -> No
         assert not result.sim_error
     assert 2e2 < np.mean(forces) < 2e4
     assert 1e3 < max(peaks) < 1e5
+
+
+def test_sliding_contact_reads_back_normal_load_and_coulomb_friction() -> None:
+    """A wire element sliding along a flat wall under its weight, read through the sim's ContactRecorder.
+
+    pymunk's solver clamps each contact point's friction impulse at ``friction`` x its normal impulse; a
+    body sliding at 300 mm/s would need far more than that to stop within a substep, so every point is at
+    the clamp and the tangential part is the coefficient times the normal part to rounding (rel 1e-9).
+    The normal part is the weight only on average: the capsule rocks between one and two contact points,
+    so per control step it deviates by the change of the element's vertical momentum (measured < 2%;
+    asserted exactly by the momentum balance, and within 3% of the weight). Friction is the only horizontal
+    force (no gravity along the wall, no damping), so it must also equal the loss of horizontal momentum.
+    A first control step lets the element settle onto the wall: laid exactly touching, it leaves the wall
+    for a substep, and pymunk then reports the re-made contact's first impulse with the stale cached
+    impulse of the earlier one (a few percent off the momentum balance), which is not what is tested here.
+    """
+    mu, g_mm_s2, mass_g, length_mm, radius_mm = 0.2, 1000.0, 1.0, 5.0, 0.45
+    control_dt_s, substeps = 1 / 7.5, 20
+    dt_s = control_dt_s / substeps
+    space = pymunk.Space()
+    space.iterations = 10
+    space.gravity = (0.0, -g_mm_s2)
+    wall = pymunk.Segment(space.static_body, (-500.0, 0.0), (500.0, 0.0), WALL_RADIUS_MM)
+    wall.friction, wall.collision_type = WALL_FRICTION, WALL_COLLISION_TYPE
+    a, b = (-length_mm / 2, 0.0), (length_mm / 2, 0.0)
+    body = pymunk.Body(mass_g, 10 * pymunk.moment_for_segment(mass_g, a, b, radius_mm))
+    body.position, body.velocity = (0.0, WALL_RADIUS_MM + radius_mm), (300.0, 0.0)
+    element = pymunk.Segment(body, a, b, radius_mm)
+    element.friction, element.collision_type = mu, WIRE_COLLISION_TYPE_BASE
+    space.add(wall, body, element)
+    recorder = ContactRecorder()
+    parts: list[tuple[float, float]] = []  # (normal, tangential) impulse magnitude of each callback [uN s]
+
+    def post_solve(arbiter: pymunk.Arbiter, space_: pymunk.Space, data: int) -> None:
+        recorder.on_contact(arbiter, space_, data)
+        impulse, normal = arbiter.total_impulse, arbiter.normal
+        parts.append((abs(impulse.dot(normal)), abs(impulse.cross(normal))))
+
+    space.on_collision(WIRE_COLLISION_TYPE_BASE, WALL_COLLISION_TYPE, post_solve=post_solve, data=0)
+    weight_uN = mass_g * g_mm_s2
+    for control_step in range(4):  # sliding all along (it loses mu g dt = 27 mm/s per control step)
+        recorder.start_step()
+        parts.clear()
+        v0 = body.velocity
+        for _ in range(substeps):
+            recorder.start_substep()
+            space.step(dt_s)
+            recorder.end_substep(dt_s)
+        v1 = body.velocity
+        assert v1.x > 100.0  # still sliding
+        if control_step == 0:
+            continue  # settling
+        indices, forces = recorder.element_forces(control_dt_s, 1)
+        normal_uN = sum(n for n, _ in parts) / control_dt_s
+        tangential_uN = sum(t for _, t in parts) / control_dt_s
+        assert indices.tolist() == [0]
+        assert tangential_uN == pytest.approx(mu * normal_uN, rel=1e-9)
+        assert forces[0] == pytest.approx(math.hypot(normal_uN, tangential_uN), rel=1e-9)  # friction included
+        assert normal_uN == pytest.approx(weight_uN + mass_g * (v1.y - v0.y) / control_dt_s, rel=1e-6)
+        assert normal_uN == pytest.approx(weight_uN, rel=0.03)
+        assert tangential_uN == pytest.approx(mass_g * (v0.x - v1.x) / control_dt_s, rel=1e-6)
+
+
+def test_sliding_wire_reads_back_friction_in_its_contact_force() -> None:
+    """Loose elements sliding along the wall under a sideways weight W: the sim's contact force is the
+    magnitude of normal load and friction, W sqrt(1 + mu^2) (at rest it is W, test above). With mu = 1 the
+    two differ by 41%; 3% covers the elements' rocking as in the single-element test."""
+    mu = 1.0
+    vessel = straight_vessel(diameter_mm=4.0)
+    # inserted length pinned (no element enters or leaves), no drag: friction is the only force along the wall
+    sim = WireSim(vessel, sim_config(wall_friction=mu, min_inserted_mm=30.0, initial_inserted_mm=30.0,
+                                     max_inserted_mm=30.0, velocity_damping_per_s=0.0))
+    space = sim.space
+    space.remove(*space.constraints)
+    gravity_mm_s2 = 1000.0
+    space.gravity = (-gravity_mm_s2, 0.0)
+    settle(sim, 15)
+    bodies = [body for body in space.bodies if body.body_type == body.DYNAMIC]
+    weight_uN = sum(body.mass for body in bodies) * gravity_mm_s2
+    for body in bodies:
+        body.velocity = (0.0, 400.0)  # along the wall (+y), losing mu g dt = 133 mm/s per control step
+    momentum0 = sum(body.mass * body.velocity.y for body in bodies)
+    result = sim.step(0.0, 0.0)
+    momentum1 = sum(body.mass * body.velocity.y for body in bodies)
+    assert min(body.velocity.y for body in bodies) > 100.0 and not result.sim_error  # sliding all step
+    friction_uN = (momentum0 - momentum1) / sim.cfg.control_dt_s
+    assert friction_uN == pytest.approx(mu * weight_uN, rel=0.03)
+    assert result.contact_force_uN == pytest.approx(weight_uN * math.sqrt(1 + mu**2), rel=0.03)

@@ -58,9 +58,9 @@ class EvaluationSetup:
             from guidewire.env.heuristic import heuristic_policy
 
             return heuristic_policy(env)
-        from guidewire.control.training import algorithm_class
+        from guidewire.control.training import load_policy
 
-        model = algorithm_class(params.sac.algorithm).load(self.checked_model_path(), device="cpu")
+        model = load_policy(self.checked_model_path(), params.sac.algorithm)
 
         def act(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]

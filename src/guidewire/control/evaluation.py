@@ -1,7 +1,11 @@
 """Deterministic evaluation episodes on a fixed list of seeds, run in lock-step lanes.
 
-Several environments step side by side so that one batched forward pass of the policy serves all of
-them; every episode is seeded by its own seed, so the result does not depend on the number of lanes.
+Several environments step side by side; every episode is seeded by its own seed and the policy is asked
+for one observation at a time, so the result does not depend on the number of lanes. (A batched forward
+pass would be cheaper, but matrix kernels round differently for different batch sizes: an SAC policy's
+actions for a batch of 3 differ in the last digits from its actions one by one, and an episode's outcome
+would then depend on how many lanes ran beside it. Per row, the checkpoint-selection episodes act exactly
+as the final evaluation, which steps one episode at a time.)
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import numpy as np
 from guidewire.env import AorticArchEnv
 
 BatchPolicy = Callable[[np.ndarray], np.ndarray]
-"""Maps a batch of observations (B, 8) to a batch of actions (B, 2) in [-1, 1]."""
+"""Maps observations (B, 8) to actions (B, 2) in [-1, 1]; called here with B = 1."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +63,7 @@ def run_episodes(
         start(lane)
     while any(s is not None for s in lane_state):
         active = [i for i, s in enumerate(lane_state) if s is not None]
-        actions = policy(obs[active])
+        actions = [policy(obs[lane:lane + 1])[0] for lane in active]
         for lane, action in zip(active, actions):
             state = lane_state[lane]
             obs[lane], reward, terminated, truncated, info = envs[lane].step(action)

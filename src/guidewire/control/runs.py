@@ -42,7 +42,7 @@ def code_digest() -> str:
     """sha256 over the training-relevant source files of the installed package."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    files = [root / "config.py", root / "rewards.py"]
+    files = [root / "__init__.py", root / "config.py", root / "rewards.py"]
     for folder in CODE_DIRS:
         files += sorted((root / folder).rglob("*.py"))
     for path in files:
@@ -150,8 +150,14 @@ def exported_key(model_dir: Path) -> str | None:
     return path.read_text().strip() if path.exists() else None
 
 
-def export_run(workdir: Path, model_dir: Path, curve_csv: Path, metrics_json: Path, key: str) -> dict[str, Any]:
-    """Copy a finished run into the stage's declared outputs (model dir, curve CSV, metrics JSON)."""
+TIMING_KEYS = ("wall_time_s", "env_steps_per_s")
+"""Training metrics that measure the machine, not the controller: kept out of the DVC metrics file so that
+``dvc metrics diff`` compares results only; they go to a separate timing file."""
+
+
+def export_run(workdir: Path, model_dir: Path, curve_csv: Path, metrics_json: Path, key: str,
+               timing_json: Path | None = None) -> dict[str, Any]:
+    """Copy a finished run into the stage's declared outputs (model dir, curve CSV, metrics and timing JSON)."""
     done = _read_json(Path(workdir) / "done.json")
     if done is None or done.get("key") != key:
         raise ConfigError(f"{workdir}: no finished training run for key {key}")
@@ -165,8 +171,13 @@ def export_run(workdir: Path, model_dir: Path, curve_csv: Path, metrics_json: Pa
     shutil.rmtree(model_dir, ignore_errors=True)
     os.replace(tmp, model_dir)
     write_curve_csv(done["rows"], curve_csv)
+    metrics = {k: v for k, v in done["metrics"].items() if k not in TIMING_KEYS}
     metrics_json.parent.mkdir(parents=True, exist_ok=True)
-    metrics_json.write_text(json.dumps(done["metrics"], indent=2) + "\n")
+    metrics_json.write_text(json.dumps(metrics, indent=2) + "\n")
+    if timing_json is not None:
+        timing = {k: done["metrics"][k] for k in TIMING_KEYS if k in done["metrics"]}
+        timing_json.parent.mkdir(parents=True, exist_ok=True)
+        timing_json.write_text(json.dumps(timing, indent=2) + "\n")
     return done["metrics"]
 
 

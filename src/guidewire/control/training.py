@@ -7,7 +7,9 @@ a stage runs)::
     checkpoint/model.zip    model at the last evaluation
     checkpoint/replay.pkl   its replay buffer
     checkpoint/state.json   curve rows, best so far, wall time, RNG states
-    best.zip                checkpoint with the highest success rate so far (ties: the highest mean reward)
+    best.zip                policy of the evaluation with the highest success rate so far (ties: the highest
+                            mean reward): actor and critics as ``policy.save`` writes them, no optimiser
+                            state, no replay buffer (what evaluation needs, small enough to live in git)
     progress.json           steps done, speed, last success rate (read by the stage's progress bar)
     done.json               written once the run is complete
     failed.json             written if the run stopped on an error
@@ -37,6 +39,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from tqdm import tqdm
 
 from guidewire.config import Params, to_plain
@@ -67,6 +70,17 @@ def algorithm_class(name: str) -> type[OffPolicyAlgorithm]:
 
         return CrossQ
     return SAC
+
+
+def load_policy(path: str | Path, algorithm: str) -> BasePolicy:
+    """A policy saved by :meth:`TrainingRun.evaluate` (``best.zip``), on the CPU, in evaluation mode.
+
+    :param path: the policy file.
+    :param algorithm: ``sac.algorithm`` it was trained with.
+    """
+    policy = algorithm_class(algorithm).policy_aliases["MlpPolicy"].load(str(path), device="cpu")
+    policy.set_training_mode(False)
+    return policy
 
 
 def make_sac(env: Monitor, params: Params, seed: int) -> OffPolicyAlgorithm:
@@ -167,6 +181,10 @@ class TrainingRun:
         key_file.write_text(self.key + "\n")
         for stale in ("done.json", "failed.json"):
             (self.workdir / stale).unlink(missing_ok=True)
+        previous = self.workdir / "checkpoint.old"
+        if not (self.checkpoint_dir / "state.json").exists() and (previous / "state.json").exists():
+            shutil.rmtree(self.checkpoint_dir, ignore_errors=True)  # killed between the two renames
+            os.replace(previous, self.checkpoint_dir)
         return (self.checkpoint_dir / "state.json").exists()
 
     def elapsed_s(self) -> float:
@@ -187,7 +205,7 @@ class TrainingRun:
         self.rows.append(row)
         if is_better(row, self.best_success, self.best_reward):
             self.best_success, self.best_reward, self.best_step = row["success_rate"], row["mean_reward"], step
-            model.save(self.workdir / "best.zip")
+            model.policy.save(self.workdir / "best.zip")
         return row
 
     def checkpoint(self, model: OffPolicyAlgorithm) -> None:
@@ -208,8 +226,13 @@ class TrainingRun:
         (tmp / "state.json").write_text(json.dumps(state, indent=1))
         rng = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate()}
         (tmp / "rng.pkl").write_bytes(pickle.dumps(rng))
-        shutil.rmtree(self.checkpoint_dir, ignore_errors=True)
+        # Never without a complete checkpoint: the old one moves aside before the new one moves in.
+        previous = self.workdir / "checkpoint.old"
+        shutil.rmtree(previous, ignore_errors=True)
+        if self.checkpoint_dir.exists():
+            os.replace(self.checkpoint_dir, previous)
         os.replace(tmp, self.checkpoint_dir)
+        shutil.rmtree(previous, ignore_errors=True)
 
     def write_progress(self, step: int) -> None:
         last = self.rows[-1]["success_rate"] if self.rows else None

@@ -1,19 +1,28 @@
 """Rollout logs as MCAP files: a deterministic writer and a reader that checks what it reads.
 
-Topics (all JSON-encoded, schema encoding ``jsonschema``):
+Topics:
 
-| topic | schema | one message per | content |
-|---|---|---|---|
-| `/rollout/steps` | `guidewire.rollout.Step` | episode and step | one row of the steps table (every column of :data:`~guidewire.recording.schema.STEP_SCHEMA`), for Foxglove's Plot panel (`/rollout/steps.contact_force_uN`) |
-| `/rollout/episodes` | `guidewire.rollout.Episode` | episode | one row of the episodes table, at the time of the episode's last step |
-| `/scene` | `foxglove.SceneUpdate` | episode and step | the wire (line strip), tip (sphere), contacts (spheres sized by force), and at step 0 the target (sphere of the target threshold's diameter); before the first step, once, the walls and centerlines (line strips) and the valve region (red triangles), lifetime 0 = forever |
+| topic | encoding | schema | one message per | content |
+|---|---|---|---|---|
+| `/rollout/steps` | JSON | `guidewire.rollout.Step` (jsonschema) | episode and step | one row of the steps table (every column of :data:`~guidewire.recording.schema.STEP_SCHEMA`), for Foxglove's Plot panel (`/rollout/steps.contact_force_uN`) |
+| `/rollout/episodes` | JSON | `guidewire.rollout.Episode` (jsonschema) | episode | one row of the episodes table, at the time of the episode's last step |
+| `/arch` | protobuf | `foxglove.SceneUpdate` | file (one message, time 0) | the walls and centerlines (line strips) and the valve region (red triangles), lifetime 0 = forever |
+| `/scene` | protobuf | `foxglove.SceneUpdate` | episode and step | the wire (line strip), tip (sphere), contacts (spheres sized by force) and the episode's target (sphere of the success threshold's diameter) |
+
+Seek-proof: Foxglove's 3D panel keeps the latest message of each topic after a seek. ``/arch`` has one
+message, the whole arch, and every ``/scene`` message carries everything that moves plus the target, so
+the latest message of each topic at any time draws the complete picture.
+
+The data topics' JSON schemas give every field one type (``number``, ``integer``, ``boolean``, or an
+``array`` of ``number``): Foxglove's JSON-schema channel parser takes one type string per field and
+skips a channel that has a list of types. A value may still be null (the step-0 row, a blow-up).
 
 The metadata record ``guidewire`` holds the per-file fields (schema version, controller, model hash,
 code version, params). Log times come from the simulation, never from the wall clock: an episode's
 step at simulated time t is logged at ``offset + t``, and each episode's offset is the previous one's
-end plus :data:`EPISODE_GAP_NS`. Messages are compact JSON (orjson: keys in schema order, shortest
-round-trip floats). With a fixed library string, chunk size and zstd compression, the same rollout
-gives the same bytes.
+end plus :data:`EPISODE_GAP_NS`. JSON messages are compact (orjson: keys in schema order, shortest
+round-trip floats); scene messages are the SDK's protobuf encoding. With a fixed library string, chunk
+size and zstd compression, the same rollout gives the same bytes.
 
 The writer writes to a hidden ``.<name>.<pid>.tmp`` beside the target and renames it into place on
 ``close``; an exception removes it, and a crash leaves at most that hidden file, never a half-written
@@ -54,6 +63,7 @@ from guidewire.recording.schema import (
 STEPS_TOPIC = "/rollout/steps"
 EPISODES_TOPIC = "/rollout/episodes"
 SCENE_TOPIC = "/scene"
+ARCH_TOPIC = "/arch"
 STEP_SCHEMA_NAME = "guidewire.rollout.Step"
 EPISODE_SCHEMA_NAME = "guidewire.rollout.Episode"
 LIBRARY = f"guidewire.recording ({SCHEMA_VERSION})"
@@ -104,40 +114,39 @@ def file_metadata(arch: Arch, params: Params | Mapping[str, Any] | None, control
 _WIRE, _TIP, _TARGET, _CONTACT = (fg.color(c) for c in (sc.WIRE_RGBA, sc.TIP_RGBA, sc.TARGET_RGBA, sc.CONTACT_RGBA))
 
 
-def static_scene_update(arch: Arch) -> dict[str, Any]:
+def static_scene_update(arch: Arch) -> fg.fm.SceneUpdate:
     """The SceneUpdate with the arch: walls, centerlines, valve region (filled), at time 0, forever."""
     s = sc.static_scene(arch)
 
-    def strip(xy: np.ndarray, width_mm: float, rgba: tuple[float, float, float, float]) -> dict[str, Any]:
+    def strip(xy: np.ndarray, width_mm: float, rgba: tuple[float, float, float, float]) -> fg.fm.LinePrimitive:
         return fg.line_strip(xy[:, 0].tolist(), xy[:, 1].tolist(), width_mm, fg.color(rgba))
 
     walls = [strip(w, sc.WALL_WIDTH_MM, sc.WALL_RGBA) for w in s.walls]
     centerlines = [strip(c, sc.CENTERLINE_WIDTH_MM, sc.CENTERLINE_RGBA) for c in s.centerlines]
     valve = fg.triangle_list(s.valve_triangles, fg.color(sc.VALVE_RGBA))
-    return {"deletions": [], "entities": [
+    return fg.scene_update([
         fg.entity("walls", 0, lines=walls),
         fg.entity("valve_region", 0, triangles=[valve], lines=[strip(s.valve, 0.2, sc.VALVE_RGBA)]),
         fg.entity("centerlines", 0, lines=centerlines),
-    ]}
+    ])
 
 
 def step_scene_update(row: Mapping[str, Any], time_ns: int, wire_width_mm: float,
-                      target_diameter_mm: float) -> dict[str, Any]:
-    """The SceneUpdate of one step row: wire, tip, contacts; at step 0 also the episode's target."""
+                      target_diameter_mm: float) -> fg.fm.SceneUpdate:
+    """The SceneUpdate of one step row: wire, tip, contacts and the episode's target (in every step, so
+    that the latest message alone shows the whole state after a seek)."""
     contacts = []
     if row["contact_uN"]:  # null at step 0, empty without contact
         diameters = (2.0 * sc.contact_radius_mm(np.asarray(row["contact_uN"], dtype=float))).tolist()
         xy = zip(row["contact_x_mm"], row["contact_y_mm"], diameters)
         contacts = [fg.sphere(x, y, d, _CONTACT) for x, y, d in xy]
-    entities = [
+    target = fg.sphere(row["target_x_mm"], row["target_y_mm"], target_diameter_mm, _TARGET)
+    return fg.scene_update([
+        fg.entity("target", time_ns, spheres=[target]),
         fg.entity("wire", time_ns, lines=[fg.line_strip(row["wire_x_mm"], row["wire_y_mm"], wire_width_mm, _WIRE)]),
         fg.entity("tip", time_ns, spheres=[fg.sphere(row["tip_x_mm"], row["tip_y_mm"], sc.TIP_DIAMETER_MM, _TIP)]),
         fg.entity("contacts", time_ns, spheres=contacts),
-    ]
-    if row["step"] == 0:
-        target = fg.sphere(row["target_x_mm"], row["target_y_mm"], target_diameter_mm, _TARGET)
-        entities.append(fg.entity("target", time_ns, spheres=[target]))
-    return {"deletions": [], "entities": entities}
+    ])
 
 
 # ---------------------------------------------------------------------------------------------- writer
@@ -178,25 +187,29 @@ class McapRolloutWriter(ClosingWriter):
         self._writer.start(profile=PROFILE, library=LIBRARY)
         self._channels = self._register_channels()
         self._writer.add_metadata(METADATA_NAME, file_metadata(arch, params, controller, model_sha256, code_version))
-        self._add(SCENE_TOPIC, 0, static_scene_update(arch))
+        self._add(ARCH_TOPIC, 0, fg.encode(static_scene_update(arch)))
 
     def _register_channels(self) -> dict[str, int]:
-        schemas = {
+        json_schemas = {
             STEPS_TOPIC: (STEP_SCHEMA_NAME, json_schema(STEP_SCHEMA, STEP_SCHEMA_NAME)),
             EPISODES_TOPIC: (EPISODE_SCHEMA_NAME, json_schema(EPISODE_SCHEMA, EPISODE_SCHEMA_NAME)),
-            SCENE_TOPIC: (fg.SCHEMA_NAME, fg.scene_update_schema()),
         }
         channels = {}
-        for topic, (name, schema) in schemas.items():
+        for topic, (name, schema) in json_schemas.items():
             schema_id = self._writer.register_schema(name=name, encoding="jsonschema", data=_json(schema))
             channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
+        name, encoding, data = fg.scene_update_schema()
+        scene_schema = self._writer.register_schema(name=name, encoding=encoding, data=data)
+        for topic in (ARCH_TOPIC, SCENE_TOPIC):
+            channels[topic] = self._writer.register_channel(topic=topic, message_encoding=fg.MESSAGE_ENCODING,
+                                                            schema_id=scene_schema)
         return channels
 
-    def _add(self, topic: str, time_ns: int, message: Any) -> None:
+    def _add(self, topic: str, time_ns: int, data: bytes) -> None:
         channel = self._channels[topic]
         sequence = self._sequence.get(channel, 0)
         self._sequence[channel] = sequence + 1
-        self._writer.add_message(channel_id=channel, log_time=time_ns, publish_time=time_ns, data=_json(message),
+        self._writer.add_message(channel_id=channel, log_time=time_ns, publish_time=time_ns, data=data,
                                  sequence=sequence)
 
     def write_episode(self, record: EpisodeRecord) -> None:
@@ -206,10 +219,10 @@ class McapRolloutWriter(ClosingWriter):
         time_ns = self._offset_ns
         for row in record.steps:
             time_ns = self._offset_ns + round((row["sim_time_s"] or 0.0) * 1e9)
-            self._add(STEPS_TOPIC, time_ns, row)
-            self._add(SCENE_TOPIC, time_ns, step_scene_update(row, time_ns, self._wire_width_mm,
-                                                              self._target_diameter_mm))
-        self._add(EPISODES_TOPIC, time_ns, record.episode)
+            self._add(STEPS_TOPIC, time_ns, _json(row))
+            self._add(SCENE_TOPIC, time_ns, fg.encode(step_scene_update(row, time_ns, self._wire_width_mm,
+                                                                        self._target_diameter_mm)))
+        self._add(EPISODES_TOPIC, time_ns, _json(record.episode))
         self._offset_ns = time_ns + EPISODE_GAP_NS
 
     def close(self) -> None:
@@ -300,6 +313,7 @@ def read_rollout(path: str | Path) -> Rollout:
 
 
 __all__ = [
+    "ARCH_TOPIC",
     "EPISODES_TOPIC",
     "EPISODE_GAP_NS",
     "McapRolloutWriter",

@@ -88,13 +88,6 @@ def _in_file_order(row: dict[str, Any]) -> dict[str, Any]:
     return {name: row[name] for name in STEP_SCHEMA}
 
 
-def _last_step_result(env: gym.Env) -> Any:
-    """The sim's measurement of the last step: ``env.last_step_result``, else ``env.sim.last_result``."""
-    u = env.unwrapped
-    result = getattr(u, "last_step_result", None)
-    return result if result is not None else getattr(u.sim, "last_result", None)
-
-
 class RolloutRecorder:
     """Collects the rows of episodes while an env is stepped.
 
@@ -157,7 +150,7 @@ class RolloutRecorder:
         applied = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
         tip = np.asarray(info["tip_mm"], dtype=float)
         row = self._state_row(env, tip, np.asarray(info["target_mm"], dtype=float), info, step=len(self._rows))
-        row.update(self._step_columns(applied, reward, terminated, truncated, info, _last_step_result(env)))
+        row.update(self._step_columns(applied, reward, terminated, truncated, info, env.unwrapped.last_step_result))
         self._rows.append(_in_file_order(row))
 
     def end_episode(self) -> EpisodeRecord:
@@ -208,7 +201,11 @@ class RolloutRecorder:
     @staticmethod
     def _step_columns(applied: np.ndarray, reward: float, terminated: bool, truncated: bool,
                       info: dict[str, Any], result: Any) -> dict[str, Any]:
-        if result is not None and not info.get("sim_error", False):
+        """The step-only columns. A blown-up step (``sim_error``) measured nothing: the sim and the env
+        report a force of 0 for it (the reward needs a number), but the log records its forces as
+        missing (null) and its contacts as none, so that the criteria do not count it as a gentle step."""
+        blown_up = bool(info["sim_error"])
+        if result is not None and not blown_up:
             points = np.asarray(result.contact_points_mm, dtype=float).reshape(-1, 2)
             forces = np.asarray(result.contact_forces_uN, dtype=float).ravel()
         else:  # no measurement, or a blown-up step whose contacts mean nothing
@@ -218,8 +215,8 @@ class RolloutRecorder:
             "action_rotation": float(applied[1]),
             "translation_mm_s": _num(info["translation_mm_s"]),
             "rotation_rad_s": _num(info["rotation_rad_s"]),
-            "contact_force_uN": _num(info["contact_force_uN"]),
-            "peak_contact_force_uN": _num(info["peak_contact_force_uN"]),
+            "contact_force_uN": None if blown_up else _num(info["contact_force_uN"]),
+            "peak_contact_force_uN": None if blown_up else _num(info["peak_contact_force_uN"]),
             "contact_x_mm": _nums(points[:, 0]),
             "contact_y_mm": _nums(points[:, 1]),
             "contact_uN": _nums(forces),

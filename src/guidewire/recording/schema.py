@@ -67,7 +67,9 @@ always set.
 ``arch_sha256`` (of ``Arch.to_json()``).
 
 Floats are written in Python's shortest round-trip form, so a reader gets back exactly the values the
-recorder held; a non-finite value (a simulation blow-up) is recorded as null.
+recorder held; a non-finite value (a simulation blow-up) is recorded as null, and so are
+``contact_force_uN`` and ``peak_contact_force_uN`` of a step with ``sim_error``: a blown-up step measured
+no force (the env reports 0 for its reward), so its force is missing, not zero.
 """
 
 from __future__ import annotations
@@ -190,13 +192,15 @@ def json_schema(schema: pl.Schema, title: str) -> dict[str, Any]:
     :param title: the schema's title (the MCAP schema name).
     """
     def property_of(dtype: pl.DataType) -> dict[str, Any]:
+        # One type per field: Foxglove's JSON-schema parser rejects a list of types (["number", "null"])
+        # and then skips the whole channel. A null value in a message is still read (as missing).
         if dtype == pl.Boolean:
-            return {"type": ["boolean", "null"]}
+            return {"type": "boolean"}
         if dtype.is_integer():
-            return {"type": ["integer", "null"]}
+            return {"type": "integer"}
         if isinstance(dtype, pl.List):
-            return {"type": ["array", "null"], "items": {"type": ["number", "null"]}}
-        return {"type": ["number", "null"]}
+            return {"type": "array", "items": {"type": "number"}}
+        return {"type": "number"}
 
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import polars as pl
@@ -35,4 +36,22 @@ def read_curve(source: str | Path | pl.DataFrame) -> pl.DataFrame:
     return frame.sort("step")
 
 
-__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "read_curve"]
+def read_best_step(path: str | Path) -> int:
+    """``best_step`` of a training metrics file (``reports/metrics/train_<controller>.json``): the step of
+    the checkpoint the run kept.
+
+    :raises ConfigError: the file is missing, not JSON, or has no integer ``best_step``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: file not found")
+    try:
+        step = json.loads(path.read_text()).get("best_step")
+    except (json.JSONDecodeError, AttributeError):
+        raise ConfigError(f"{path}: not a training metrics JSON object") from None
+    if not isinstance(step, int):
+        raise ConfigError(f"{path}: best_step missing or not an integer")
+    return step
+
+
+__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "read_best_step", "read_curve"]

@@ -110,31 +110,34 @@ def _controller_colour(index: int) -> str:
     return CONTROLLER_COLOURS[index % len(CONTROLLER_COLOURS)]
 
 
-def _best_index(curve: pl.DataFrame) -> int:
-    """The row checkpoint selection keeps: highest success rate, then highest mean reward, then the first."""
-    success = curve["success_rate"].to_list()
-    reward = curve["mean_reward"].to_list() if "mean_reward" in curve.columns else [0.0] * len(success)
-    return max(range(len(success)), key=lambda i: (success[i], reward[i]))
-
-
-def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: str | Path) -> None:
+def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: str | Path,
+                         best_steps: Mapping[str, int] | None = None) -> dict[str, tuple[int, float]]:
     """Fig. 2: success rate over training steps for each controller, and the mean contact force below it
-    when every curve has ``mean_contact_force_mN``. The best evaluation of each curve is marked.
+    when every curve has ``mean_contact_force_mN``. The checkpoint each training run kept is marked.
 
     :param curves: ``{controller: learning-curve CSV path or frame}`` (:func:`guidewire.reports.curves.read_curve`).
     :param path: the PNG to write.
+    :param best_steps: ``{controller: step of the kept checkpoint}`` (``best_step`` of the training metrics,
+        what selection actually kept); controllers without one get no mark.
+    :returns: ``{controller: (step, success rate [%])}`` of the marks drawn.
+    :raises ConfigError: a best step that is not a row of its curve.
     """
     frames = {name: read_curve(source) for name, source in curves.items()}
     with_force = bool(frames) and all("mean_contact_force_mN" in f.columns for f in frames.values())
     fig, axes = plt.subplots(2 if with_force else 1, 1, figsize=(7.0, 6.5 if with_force else 4.2), dpi=120,
                              sharex=True, squeeze=False, layout="constrained")
     success_ax = axes[0, 0]
+    marks: dict[str, tuple[int, float]] = {}
     for k, (name, frame) in enumerate(frames.items()):
         colour = _controller_colour(k)
         steps, success = frame["step"].to_numpy(), 100.0 * frame["success_rate"].to_numpy()
         success_ax.plot(steps, success, color=colour, lw=1.6, marker="o", ms=3, label=name)
-        if len(steps):
-            best = _best_index(frame)
+        if best_steps and name in best_steps:
+            rows = np.flatnonzero(steps == best_steps[name])
+            if len(rows) == 0:
+                raise ConfigError(f"{name}: best_step {best_steps[name]} is not a step of its learning curve")
+            best = int(rows[0])
+            marks[name] = (int(steps[best]), float(success[best]))
             success_ax.scatter(steps[best], success[best], s=90, marker="*", color=colour, zorder=5,
                                edgecolor="black", linewidth=0.5,
                                label=f"{name} best: {success[best]:.1f}% at step {steps[best]:,}")
@@ -155,6 +158,7 @@ def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: 
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
     fig.savefig(path, metadata=PNG_METADATA)
     plt.close(fig)
+    return marks
 
 
 def _target(rollout: Rollout, episode: int) -> tuple[float, float]:

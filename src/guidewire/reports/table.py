@@ -3,6 +3,11 @@
 Input is :func:`guidewire.criteria.criteria_json`'s dict (``{controller: criteria}``). Every controller
 present gets a column; ``baseline`` and ``quality`` are the paper's two and are compared with its values,
 any other (a ``heuristic``, a human) is an extra column without a paper value.
+
+Forward motion has three rows: the plain mean over all pushes (the paper's definition, beside the paper's
+values), the mean over pushes of at least 5 mm/s and the median over all pushes (our robust variants,
+without paper values; see :mod:`guidewire.criteria`). The last row counts the steps and episodes with a
+simulation error, whose force is missing from the force criteria.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import io
 from collections.abc import Mapping
 from typing import Any
 
-from guidewire.criteria import CRITERIA, Criterion
+from guidewire.criteria import COUNT_KEYS, CRITERIA, Criterion
 
 PAPER_EPISODES = 1000
 """Episodes per controller behind the paper's Tab. 1 (Section 2.4)."""
@@ -25,10 +30,12 @@ PAPER_TABLE1: dict[str, tuple[float, float]] = {
     "n_withdrawals": (5.20, 13.59),
     "withdrawal_distance_mm": (16.47, 8.50),
     "navigation_time_s": (6.76, 7.07),
-    "forward_motion": (1.20, 1.01),
+    "forward_motion_all_pushes": (1.20, 1.01),  # the paper's definition: every push (guidewire.criteria)
     "centerline_distance_mm": (4.49, 4.76),
 }
-"""Tab. 1 of the paper: (baseline, quality), all-episode values; success rate as a fraction."""
+"""Tab. 1 of the paper: (baseline, quality), all-episode values; success rate as a fraction. The paper's
+forward motion sits beside our value of its definition, the mean over all pushes."""
+SIM_ERRORS_LABEL = "Simulation errors (steps / episodes)"
 PAPER = "the paper's Tab. 1 (Quality-dependent Deep Learning for Safe Autonomous Guidewire Navigation, CDBME 2022)"
 BASELINE, QUALITY = "baseline", "quality"
 MISSING = "–"
@@ -80,6 +87,12 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _sim_errors(criteria: Mapping[str, Any]) -> str:
+    if not all(key in criteria for key in COUNT_KEYS):
+        return MISSING
+    return f"{criteria['sim_error_steps']} / {criteria['sim_error_episodes']}"
+
+
 def _episode_counts(criteria: Mapping[str, Mapping[str, Any]]) -> str:
     return "; ".join(f"{name}: {c['episodes']} episodes, {c['successful']['episodes']} successful"
                      for name, c in criteria.items())
@@ -114,6 +127,8 @@ def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[
         if paper:
             row += [_percent(_our_change(criterion, criteria)), _percent(relative_change(paper_quality, paper_base))]
         rows.append(row)
+    rows.append([SIM_ERRORS_LABEL] + ([MISSING, MISSING] if paper else []) + [_sim_errors(criteria[n]) for n in names]
+                + ([MISSING, MISSING] if paper else []))
     caption = (f"**Table 1.** Navigation criteria over all evaluation episodes, failed ones included "
                f"({_episode_counts(criteria)}).")
     if paper:
@@ -122,9 +137,13 @@ def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[
     caption += (" Ours: mean ± half-width of the 95% confidence interval of the mean (normal approximation); "
                 "success rate with its 95% Wilson interval. Withdrawal distance, forward motion and centerline "
                 "distance are averaged over all their values, the others per episode and then over episodes "
-                "(definitions: `guidewire.criteria`)." + _sources_text(sources))
+                "(definitions: `guidewire.criteria`). Forward motion over all pushes is the paper's definition; "
+                "the 5 mm/s cut and the median are robust variants of ours. Contact forces are over the steps "
+                "with a force: a step with a simulation error has none and is counted in the last row."
+                + _sources_text(sources))
     successful = [[criterion.label] + [_cell(criterion, criteria[n]["successful"]) for n in names]
                   for criterion in CRITERIA if criterion.key != "success_rate"]
+    successful.append([SIM_ERRORS_LABEL] + [_sim_errors(criteria[n]["successful"]) for n in names])
     return "\n\n".join([
         caption,
         _markdown_table(header, rows),
@@ -146,7 +165,8 @@ def csv_columns(names: list[str]) -> list[str]:
 
 
 def table1_csv(criteria: Mapping[str, Mapping[str, Any]]) -> str:
-    """Tab. 1 as CSV: one row per metric (``episodes`` first), :func:`csv_columns`; changes as fractions."""
+    """Tab. 1 as CSV: one row per metric (``episodes`` first, the simulation-error counts last),
+    :func:`csv_columns`; changes as fractions."""
     names = list(criteria)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
@@ -163,6 +183,11 @@ def table1_csv(criteria: Mapping[str, Mapping[str, Any]]) -> str:
             ci = criteria[n].get(f"{criterion.key}_ci95") or [None, None]
             row += [_csv_number(criteria[n].get(criterion.key)), _csv_number(ci[0]), _csv_number(ci[1]),
                     _csv_number(criteria[n]["successful"].get(criterion.key))]
+        writer.writerow(row)
+    for key in COUNT_KEYS:
+        row = [key, key.replace("_", " ").capitalize(), "", "", "", ""]
+        for n in names:
+            row += [criteria[n].get(key, ""), "", "", criteria[n]["successful"].get(key, "")]
         writer.writerow(row)
     return out.getvalue()
 

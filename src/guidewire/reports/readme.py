@@ -1,0 +1,131 @@
+"""README sections generated from the pipeline's artifacts, so that no number in them is copied by hand.
+
+The README marks each generated block with ``<!-- generated:NAME -->`` ... ``<!-- /generated:NAME -->``;
+:func:`fill_readme` replaces every block's body with :func:`sections`' text of that name, and the test
+suite fails when the committed README differs from what the committed artifacts give.
+
+Blocks: ``arch`` (the default arch's size), ``training`` (per controller: kept checkpoint, wall time),
+``table1`` (``reports/table1.md``), ``headline`` (success and the quality-vs-baseline changes),
+``time_to_success`` (the committed outputs of ``benchmarks/time_to_success.py`` in
+``benchmarks/results/time_to_success/``).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from guidewire.config import ConfigError
+from guidewire.geometry import Arch
+
+BLOCK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)",
+                   re.DOTALL)
+
+
+def _read_json(path: Path) -> Any:
+    if not path.is_file():
+        raise ConfigError(f"{path}: file not found (run the pipeline first)")
+    return json.loads(path.read_text())
+
+
+def arch_section(arch: Arch) -> str:
+    walls = sum(len(w) for w in arch.walls)
+    return (f"The default arch has {len(arch.centerlines.edges)} centerline edges, {walls} wall points and "
+            f"a target region {arch.target_length_mm:.1f} mm long (`python pipeline/geometry.py`).\n")
+
+
+def training_section(metrics: Mapping[str, Mapping[str, Any]], timing: Mapping[str, Mapping[str, Any]]) -> str:
+    lines = ["| controller | kept checkpoint (step) | its selection success | final success | wall time | "
+             "env steps/s |", "|---|---|---|---|---|---|"]
+    for name, m in metrics.items():
+        t = timing.get(name, {})
+        wall = f"{t['wall_time_s'] / 60:.1f} min" if "wall_time_s" in t else "–"
+        speed = f"{t['env_steps_per_s']:.0f}" if "env_steps_per_s" in t else "–"
+        lines.append(f"| {name} | {m['best_step']:,} | {100 * m['best_success_rate']:.0f}% | "
+                     f"{100 * m['final_success_rate']:.0f}% | {wall} | {speed} |")
+    return "\n".join(lines) + "\n"
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def _change(new: float, old: float) -> str:
+    return f"{100 * (new - old) / old:+.0f}%" if old else "–"
+
+
+def _forward(c: Mapping[str, Any]) -> str:
+    """Forward motion as the paper defines it (all pushes), with our robust variants beside it."""
+    if "forward_motion_all_pushes" not in c:
+        return f"{c['forward_motion']:.2f}"
+    return (f"{c['forward_motion_all_pushes']:.2f} (all pushes; median {c['forward_motion_median']:.2f}, "
+            f"pushes >= 5 mm/s {c['forward_motion']:.2f})")
+
+
+def headline_section(criteria: Mapping[str, Mapping[str, Any]], reference: str = "baseline",
+                     candidate: str = "quality") -> str:
+    """Bullets: success with intervals, and the candidate's changes against the reference."""
+    lines = []
+    for name, c in criteria.items():
+        lo, hi = c["success_rate_ci95"]
+        lines.append(f"- {name}: success {_pct(c['success_rate'])} [{100 * lo:.1f}, {100 * hi:.1f}] over "
+                     f"{c['episodes']} episodes; mean / max contact force {c['mean_contact_force_mN']:.2f} / "
+                     f"{c['max_contact_force_mN']:.2f} mN; forward motion {_forward(c)}")
+    if reference in criteria and candidate in criteria:
+        r, q = criteria[reference], criteria[candidate]
+        lines.append(f"- {candidate} vs {reference}: mean contact force "
+                     f"{_change(q['mean_contact_force_mN'], r['mean_contact_force_mN'])} (paper -29%), max contact "
+                     f"force {_change(q['max_contact_force_mN'], r['max_contact_force_mN'])} (paper -43%), "
+                     f"withdrawals {q['n_withdrawals']:.2f} vs {r['n_withdrawals']:.2f}, navigation time "
+                     f"{q['navigation_time_s']:.2f} vs {r['navigation_time_s']:.2f} s")
+    return "\n".join(lines) + "\n"
+
+
+def benchmark_section(results: list[Mapping[str, Any]]) -> str:
+    """The time-to-success table of ``benchmarks/time_to_success.py`` outputs (one JSON object each)."""
+    lines = ["| configuration | controller | steps to 95% (held twice) | wall to 95% | stopped at (steps, wall) | "
+             "final selection success | mean force at the end | ms per update | ms per env step | "
+             "time: updates / env / evaluation |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        steps = f"{r['steps_to_threshold']:,}" if r["reached"] else "not reached"
+        wall = f"{r['wall_s_to_threshold'] / 60:.1f} min" if r["reached"] else "–"
+        lines.append(
+            f"| {r['label']} | {r['controller']} | {steps} | {wall} | {r['env_steps']:,}, {r['wall_s'] / 60:.1f} min | "
+            f"{100 * r['final_success_rate']:.0f}% | {r['final_mean_contact_force_mN']:.2f} mN | "
+            f"{r['ms_per_update']:.1f} | {r['ms_per_env_step']:.2f} | "
+            f"{100 * r['share_updates']:.0f}% / {100 * r['share_env']:.0f}% / {100 * r['share_evaluation']:.0f}% |")
+    return "\n".join(lines) + "\n"
+
+
+def sections(reports: Path, arch: Arch, controllers: list[str], benchmarks: Path | None = None) -> dict[str, str]:
+    """Every generated block's text from the artifacts under ``reports`` (the ``reports/`` folder)."""
+    metrics = {c: _read_json(reports / f"metrics/train_{c}.json") for c in controllers}
+    timing = {c: _read_json(reports / f"timing/train_{c}.json") for c in controllers
+              if (reports / f"timing/train_{c}.json").is_file()}
+    table = reports / "table1.md"
+    if not table.is_file():
+        raise ConfigError(f"{table}: file not found (run the pipeline first)")
+    return {
+        "arch": arch_section(arch),
+        "training": training_section(metrics, timing),
+        "table1": table.read_text().rstrip("\n") + "\n",
+        "headline": headline_section(_read_json(reports / "criteria.json")),
+    } | ({"time_to_success": benchmark_section([_read_json(p) for p in sorted(benchmarks.glob("*.json"))])}
+         if benchmarks is not None and benchmarks.is_dir() else {})
+
+
+def fill_readme(text: str, blocks: Mapping[str, str]) -> str:
+    """``text`` with the body of every generated block replaced; ConfigError for a block without text."""
+    def replace(match: re.Match[str]) -> str:
+        name = match["name"]
+        if name not in blocks:
+            raise ConfigError(f"README: no generator for the block generated:{name}")
+        return match.group(1) + blocks[name] + match.group(4)
+
+    return BLOCK.sub(replace, text)
+
+
+__all__ = ["arch_section", "benchmark_section", "fill_readme", "headline_section", "sections", "training_section"]

@@ -1,0 +1,35 @@
+"""The README's numbers come from the artifacts: every generated block equals what they give."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from helpers import ROOT
+from guidewire.config import ConfigError, load_params
+from guidewire.geometry import build_arch
+from guidewire.reports.readme import BLOCK, fill_readme, sections, training_section
+
+
+def test_committed_readme_blocks_match_the_committed_artifacts() -> None:
+    params = load_params(ROOT / "params.yaml")
+    text = (ROOT / "README.md").read_text()
+    names = {m["name"] for m in BLOCK.finditer(text)}
+    assert {"arch", "training", "table1", "headline"} <= names
+    expected = fill_readme(text, sections(ROOT / "reports", build_arch(params.geometry), list(params.controllers),
+                                 ROOT / "benchmarks/results/time_to_success"))
+    assert text == expected, "README is stale: run `make readme`"
+
+
+def test_a_changed_number_is_caught(tmp_path: Path) -> None:
+    text = "a\n<!-- generated:training -->\nold\n<!-- /generated:training -->\nb\n"
+    block = training_section({"baseline": {"best_step": 30000, "best_success_rate": 1.0, "final_success_rate": 0.98}},
+                             {"baseline": {"wall_time_s": 600.0, "env_steps_per_s": 150.0}})
+    filled = fill_readme(text, {"training": block})
+    assert "| baseline | 30,000 | 100% | 98% | 10.0 min | 150 |" in filled and "old" not in filled
+    with pytest.raises(ConfigError, match="no generator for the block generated:training"):
+        fill_readme(text, {})
+    with pytest.raises(ConfigError, match="file not found"):
+        sections(tmp_path, build_arch(load_params(ROOT / "params.yaml").geometry), ["baseline"])
