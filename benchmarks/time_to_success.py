@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import signal
 import sys
 import time
 from pathlib import Path
@@ -88,8 +89,17 @@ class SuccessWatch(BaseCallback):
         self.eval_seconds = 0.0
         self.reached: dict[str, float] | None = None
         self.start = time.perf_counter()
+        self.stop_reason = "max_steps"
+        self.interrupted = False
+        signal.signal(signal.SIGTERM, self._interrupt)  # `kill` ends the run early but still prints its JSON
+
+    def _interrupt(self, signum: int, frame: Any) -> None:
+        self.interrupted = True
 
     def _on_step(self) -> bool:
+        if self.interrupted:
+            self.stop_reason = "interrupted"
+            return False
         if self.num_timesteps % self.params.train.eval_freq != 0:
             return True
         begin = time.perf_counter()
@@ -105,8 +115,12 @@ class SuccessWatch(BaseCallback):
         recent = self.rows[-self.hold:]
         if len(recent) == self.hold and all(r["success_rate"] >= self.threshold for r in recent):
             self.reached = {"steps": recent[0]["step"], "wall_s": recent[0]["wall_s"]}
+            self.stop_reason = "reached"
             return False
-        return row["wall_s"] < self.max_wall_s
+        if row["wall_s"] >= self.max_wall_s:
+            self.stop_reason = "max_minutes"
+            return False
+        return True
 
 
 def main() -> None:
@@ -153,6 +167,7 @@ def main() -> None:
         "threshold": args.threshold,
         "hold": args.hold,
         "reached": watch.reached is not None,
+        "stopped_by": watch.stop_reason,
         "steps_to_threshold": watch.reached["steps"] if watch.reached else None,
         "wall_s_to_threshold": watch.reached["wall_s"] if watch.reached else None,
         "env_steps": int(model.num_timesteps),
