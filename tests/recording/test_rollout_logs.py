@@ -15,7 +15,14 @@ from polars.testing import assert_frame_equal
 import guidewire
 from helpers import ROOT
 from guidewire.config import ConfigError
-from guidewire.recording.mcap_io import EPISODES_TOPIC, SCENE_TOPIC, STEPS_TOPIC, McapRolloutWriter, read_rollout
+from guidewire.recording.mcap_io import (
+    ARCH_TOPIC,
+    EPISODES_TOPIC,
+    SCENE_TOPIC,
+    STEPS_TOPIC,
+    McapRolloutWriter,
+    read_rollout,
+)
 from guidewire.recording.rerun_io import RerunRolloutWriter, read_rrd_summary, write_comparison_rrd
 from guidewire.recording.rollout import rollout_episodes
 from guidewire.recording.schema import (
@@ -90,15 +97,17 @@ def test_topics_and_scene(logs: tuple[Path, Path, Rollout]) -> None:
         summary = reader.get_summary()
         channels = {c.topic: c for c in summary.channels.values()}
         counts = summary.statistics.channel_message_counts
-        assert {STEPS_TOPIC, EPISODES_TOPIC, SCENE_TOPIC} == set(channels)
-        scene = channels[SCENE_TOPIC]
-        assert summary.schemas[scene.schema_id].name == "foxglove.SceneUpdate"
-        assert summary.schemas[scene.schema_id].encoding == "jsonschema" and scene.message_encoding == "json"
+        assert {STEPS_TOPIC, EPISODES_TOPIC, SCENE_TOPIC, ARCH_TOPIC} == set(channels)
+        for topic in (SCENE_TOPIC, ARCH_TOPIC):
+            scene = channels[topic]
+            assert summary.schemas[scene.schema_id].name == "foxglove.SceneUpdate"
+            assert summary.schemas[scene.schema_id].encoding == "protobuf" and scene.message_encoding == "protobuf"
         assert counts[channels[STEPS_TOPIC].id] == len(written.steps)
         assert counts[channels[EPISODES_TOPIC].id] == len(SEEDS)
-        assert counts[scene.id] == 1 + len(written.steps)  # the static arch once, then one per step row
-        _, _, first = next(reader.iter_messages(topics=[SCENE_TOPIC]))
-        assert first.log_time == 0 and b'"id":"valve_region"' in first.data
+        assert counts[channels[SCENE_TOPIC].id] == len(written.steps)  # one per step row
+        assert counts[channels[ARCH_TOPIC].id] == 1  # the static arch, once
+        _, _, first = next(reader.iter_messages(topics=[ARCH_TOPIC]))
+        assert first.log_time == 0 and b"valve_region" in first.data
 
 
 def test_step_zero_row_has_nulls_where_documented(logs: tuple[Path, Path, Rollout]) -> None:
@@ -192,8 +201,16 @@ def test_rrd_has_the_expected_entities_and_rows(logs: tuple[Path, Path, Rollout]
         assert entities[path]["temporal"] == step_rows
     assert entities["/rollout/target"]["temporal"] == 2
     for path in ("/plots/contact_force_mN", "/plots/translation_mm_s", "/plots/rotation_rad_s",
-                 "/plots/reward/total", "/plots/reward/force", "/plots/reward/valve"):
-        assert entities[path]["temporal"] == int(recorded["steps"].sum())
+                 "/plots/reward/total", "/plots/reward/target", "/plots/reward/step",
+                 "/plots/reward/pathlength", "/plots/reward/force", "/plots/reward/valve"):
+        # steps 1..T of each episode, plus one NaN row after each episode (the line's break)
+        assert entities[path]["temporal"] == int(recorded["steps"].sum()) + len(recorded)
+        assert entities[path]["static"] == 1  # its SeriesLines: name and colour
+    for k, steps in enumerate(recorded["steps"].to_list()):  # each episode also under its own path
+        assert entities[f"/episodes/{k}/path"]["temporal"] == steps
+        assert entities[f"/episodes/{k}/contact_force_mN"]["temporal"] == steps
+        assert entities[f"/episodes/{k}/target"] == {"static": 1, "temporal": 0}
+    assert "/episodes/2/path" not in entities
     assert summary["blueprints"] == 1
     assert set(summary["timelines"]) == {"step", "episode", "sim_time"}
 

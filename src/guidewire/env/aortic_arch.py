@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from guidewire.config import Params, load_params
+from guidewire.env.render import ArchRenderer
 from guidewire.geometry import Arch, build_arch, load_arch
 from guidewire.rewards import reward_terms
 from guidewire.sim import StepResult, Vessel, WireSim
@@ -76,21 +77,37 @@ class AorticArchEnv(gym.Env):
     - ``controller``: key of ``controllers`` whose reward weights to use (default ``quality``).
     - ``arch``: an :class:`~guidewire.geometry.Arch`, the path of an ``arch.json``, or ``None`` to build
       the arch from ``params.geometry``.
+    - ``render_mode``: ``None`` (default) or ``"rgb_array"``.
+
+    ## Rendering
+    With ``render_mode="rgb_array"``, ``render()`` returns the current state as an ``(H, W, 3)`` uint8
+    frame drawn like the paper's Fig. 3 (``guidewire.env.render``): lumen, walls, valve region in red,
+    the wire with its tip, the target with its success circle and a circle per wall contact whose area
+    grows with the force. ``metadata["render_fps"]`` is the control rate ``1 / sim.control_dt_s``
+    (7.5 by default), so gymnasium's ``RecordVideo`` plays episodes in real time.
 
     ## Version History
     - v0: initial version.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 7.5}
 
     def __init__(
         self,
         params: Params | str | Path = "params.yaml",
         controller: str = "quality",
         arch: Arch | str | Path | None = None,
+        *,
+        render_mode: str | None = None,
     ) -> None:
         super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            modes = self.metadata["render_modes"]
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+        self.render_mode = render_mode
         self.params = params if isinstance(params, Params) else load_params(params)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.params.sim.control_dt_s}
+        self._renderer: ArchRenderer | None = None
         self.controller = controller
         self.weights = self.params.controller(controller)
         if arch is None:
@@ -152,6 +169,15 @@ class AorticArchEnv(gym.Env):
         reward = float(sum(terms.values()))
         return observation, reward, reached and not result.sim_error, result.sim_error, info
 
+    def render(self) -> np.ndarray | None:
+        """The current state as an (H, W, 3) uint8 frame with ``render_mode="rgb_array"``, else None."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            self._renderer = ArchRenderer(self.arch, self.params.env.target_threshold_mm)
+        return self._renderer.render(self.sim.wire_points, self.target, self.last_step_result)
+
     # ------------------------------------------------------------------------------ helpers
     def _pathlength(self, tip: np.ndarray) -> float:
         """Path length [mm] along the centerlines from the tip's closest point to the target's."""
@@ -193,8 +219,9 @@ class AorticArchEnv(gym.Env):
     # ------------------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the construction arguments and the episode state; the physics world is rebuilt."""
-        return {"init": (self.params, self.controller, self.arch), "np_random": self._np_random}
+        return {"init": (self.params, self.controller, self.arch), "np_random": self._np_random,
+                "render_mode": self.render_mode}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(*state["init"])
+        self.__init__(*state["init"], render_mode=state.get("render_mode"))
         self._np_random = state["np_random"]
