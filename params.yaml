@@ -45,11 +45,12 @@ controllers:
     force_per_uN: -4.93e-7
     valve: -0.1
 
-# Soft actor-critic, shared by every controller (stable-baselines3 SAC). Learning rate, layers, batch and
-# warm-up are the authors' 2022 values; the rest are stable-baselines3 defaults (see README).
+# Soft actor-critic, shared by every controller (stable-baselines3 SAC). Learning rate, batch and warm-up are
+# the authors' 2022 values; layers, update ratio and 3-step returns were chosen by
+# benchmarks/time_to_success.py (README, Training); the rest are stable-baselines3 defaults.
 sac:
   algorithm: sac              # sac (the paper's), or crossq (sb3-contrib)
-  net_arch: [255, 255, 255]
+  net_arch: [128, 128]        # two layers of 128: a quarter of the authors' [255, 255, 255] arithmetic
   learning_rate: 0.00199
   batch_size: 164
   buffer_size: 1000000
@@ -57,15 +58,15 @@ sac:
   gamma: 0.99
   tau: 0.005
   ent_coef: auto
-  train_freq: 2               # one gradient step every second environment step: the budget buys more episodes
+  train_freq: 1               # one gradient step per environment step
   gradient_steps: 1
-  n_step_returns: 1           # one-step critic targets (plain SAC)
-  fused_adam: false           # per-tensor Adam (stable-baselines3's default)
+  n_step_returns: 3           # 3-step critic targets: the success bonus reaches the critic sooner
+  fused_adam: true            # one fused Adam kernel over all parameters
 
 # Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
-# (README: the paper profile); the default fits `make repro` into 90 minutes on two cores.
+# (README: the paper profile); the default trains both controllers at once, one core each.
 train:
-  total_steps: 220000
+  total_steps: 100000
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...

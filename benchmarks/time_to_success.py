@@ -123,6 +123,27 @@ class SuccessWatch(BaseCallback):
         return True
 
 
+def summary_of_log(log: Path, label: str, threshold: float, hold: int) -> dict[str, Any]:
+    """The curve part of the JSON object from a run's stderr (one evaluation row per line), for a run that
+    was stopped before it could print its own; the time split is unknown there (null)."""
+    rows = [json.loads(line) for line in log.read_text().splitlines() if line.startswith("{")]
+    reached = None
+    for i in range(len(rows) - hold + 1):
+        if all(r["success_rate"] >= threshold for r in rows[i:i + hold]):
+            reached = rows[i]
+            break
+    last = rows[-1]
+    return {"label": label, "controller": "baseline", "settings": [], "threshold": threshold, "hold": hold,
+            "reached": reached is not None, "stopped_by": "killed (summary from its log)",
+            "steps_to_threshold": reached["step"] if reached else None,
+            "wall_s_to_threshold": reached["wall_s"] if reached else None,
+            "env_steps": last["step"], "wall_s": last["wall_s"], "final_success_rate": last["success_rate"],
+            "final_mean_contact_force_mN": last["mean_contact_force_mN"], "updates": None, "ms_per_update": None,
+            "ms_per_env_step": None, "share_updates": None, "share_env": None, "share_evaluation": None,
+            "share_other": None,
+            "curve": [{k: r[k] for k in ("step", "success_rate", "mean_contact_force_mN", "wall_s")} for r in rows]}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--params", type=Path, default=Path("params.yaml"))
@@ -133,7 +154,12 @@ def main() -> None:
     parser.add_argument("--hold", type=int, default=2, help="evaluations in a row at the threshold")
     parser.add_argument("--max-steps", type=int, default=300_000, help="give up after this many env steps")
     parser.add_argument("--max-minutes", type=float, default=60.0, help="give up after this wall time")
+    parser.add_argument("--summarise-log", type=Path, metavar="STDERR",
+                        help="do not train: print the JSON of a stopped run from its stderr log")
     args = parser.parse_args()
+    if args.summarise_log is not None:
+        print(json.dumps(summary_of_log(args.summarise_log, args.label, args.threshold, args.hold)))
+        return
     try:
         params = params_with(args.params, args.settings)
         params.controller(args.controller)

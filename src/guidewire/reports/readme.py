@@ -84,6 +84,10 @@ def headline_section(criteria: Mapping[str, Mapping[str, Any]], reference: str =
     return "\n".join(lines) + "\n"
 
 
+def _or_dash(value: Any, fmt: str) -> str:
+    return "–" if value is None else format(value, fmt)
+
+
 def benchmark_section(results: list[Mapping[str, Any]]) -> str:
     """The time-to-success table of ``benchmarks/time_to_success.py`` outputs (one JSON object each)."""
     lines = ["| configuration | controller | steps to 95% (held twice) | wall to 95% | stopped at (steps, wall) | "
@@ -92,11 +96,13 @@ def benchmark_section(results: list[Mapping[str, Any]]) -> str:
     for r in results:
         steps = f"{r['steps_to_threshold']:,}" if r["reached"] else "not reached"
         wall = f"{r['wall_s_to_threshold'] / 60:.1f} min" if r["reached"] else "–"
+        shares = ("–" if r["share_updates"] is None else
+                  f"{100 * r['share_updates']:.0f}% / {100 * r['share_env']:.0f}% / {100 * r['share_evaluation']:.0f}%")
         lines.append(
-            f"| {r['label']} | {r['controller']} | {steps} | {wall} | {r['env_steps']:,}, {r['wall_s'] / 60:.1f} min | "
-            f"{100 * r['final_success_rate']:.0f}% | {r['final_mean_contact_force_mN']:.2f} mN | "
-            f"{r['ms_per_update']:.1f} | {r['ms_per_env_step']:.2f} | "
-            f"{100 * r['share_updates']:.0f}% / {100 * r['share_env']:.0f}% / {100 * r['share_evaluation']:.0f}% |")
+            f"| {r['label']} | {r['controller']} | {steps} | {wall} | {r['env_steps']:,}, {r['wall_s'] / 60:.1f} min"
+            f" ({r.get('stopped_by', '')}) | {100 * r['final_success_rate']:.0f}% | "
+            f"{r['final_mean_contact_force_mN']:.2f} mN | {_or_dash(r['ms_per_update'], '.1f')} | "
+            f"{_or_dash(r['ms_per_env_step'], '.2f')} | {shares} |")
     return "\n".join(lines) + "\n"
 
 
