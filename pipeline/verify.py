@@ -47,28 +47,45 @@ def tracked_copy(destination: Path) -> None:
             shutil.copy2(ROOT / name, target)
 
 
-def stage_order(lock: dict) -> list[str]:
-    """dvc.lock's stages in an order where every stage comes after the stages whose outputs it reads."""
+def upstream(lock: dict) -> dict[str, set[str]]:
+    """For every stage of dvc.lock, the stages whose outputs it reads."""
     stages = lock["stages"]
     producer = {out["path"]: name for name, s in stages.items() for out in s.get("outs", [])}
+    return {name: {producer[d["path"]] for d in s.get("deps", []) if producer.get(d["path"], name) != name}
+            for name, s in stages.items()}
+
+
+def stage_order(lock: dict) -> list[str]:
+    """dvc.lock's stages in an order where every stage comes after the stages whose outputs it reads."""
+    needs = upstream(lock)
     order: list[str] = []
 
     def visit(name: str) -> None:
-        if name in order:
-            return
-        for dep in stages[name].get("deps", []):
-            if dep["path"] in producer and producer[dep["path"]] != name:
-                visit(producer[dep["path"]])
-        order.append(name)
+        if name not in order:
+            for before in sorted(needs[name]):
+                visit(before)
+            order.append(name)
 
-    for name in stages:
+    for name in lock["stages"]:
         visit(name)
     return order
 
 
+def with_inputs(lock: dict, chosen: set[str]) -> set[str]:
+    """``chosen`` and every cheap stage upstream of it (their outputs are inputs, and not in git)."""
+    needs, todo, found = upstream(lock), list(chosen), set(chosen)
+    while todo:
+        for before in needs[todo.pop()]:
+            if before not in found and not before.startswith(SKIPPED_PREFIXES):
+                found.add(before)
+                todo.append(before)
+    return found
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage", action="append", default=[], help="only these stages (default: all cheap)")
+    parser.add_argument("--stage", action="append", default=[],
+                        help="only these stages and the cheap stages upstream of them (default: all cheap)")
     parser.add_argument("--keep", action="store_true", help="keep the temporary directory")
     args = parser.parse_args()
     lock = yaml.safe_load((ROOT / "dvc.lock").read_text())
@@ -77,7 +94,8 @@ def main() -> None:
         unknown = sorted(set(args.stage) - set(wanted))
         if unknown:
             raise SystemExit(f"error: dvc.lock has no cheap stage named {', '.join(unknown)}")
-        wanted = [s for s in wanted if s in args.stage]
+        needed = with_inputs(lock, set(args.stage))
+        wanted = [s for s in wanted if s in needed]
     workdir = Path(tempfile.mkdtemp(prefix="guidewire-verify-"))
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     differing = 0

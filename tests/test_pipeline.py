@@ -46,3 +46,32 @@ def test_bad_params_stop_the_stage_and_write_nothing(project: Path):
     assert len(result.stderr.strip().splitlines()) == 1
     assert not (project / "data/geometry").exists() or not any((project / "data/geometry").iterdir())
     assert not (project / "reports/figures/arch.png").exists()
+
+
+def test_verify_reruns_the_cheap_stages_and_compares_with_dvc_lock(tiny_pipeline: Path, tmp_path: Path):
+    """`make verify` on a finished pipeline: every comparable output is reproduced byte for byte; an md5 in
+    dvc.lock that does not match is reported by name and fails the run."""
+    import shutil
+
+    project = tmp_path / "copy"
+    shutil.copytree(tiny_pipeline, project, symlinks=True)
+    run(project, "git", "add", "-A")
+    run(project, "git", "commit", "-q", "-m", "a finished run")
+    result = run(project, sys.executable, "pipeline/verify.py")
+    out = result.stdout
+    assert "verify: every comparable output matches dvc.lock" in out
+    for path in ("data/rollouts/quality.mcap", "data/rollouts/heuristic.mcap", "reports/criteria.json",
+                 "reports/table1.md", "data/geometry/arch.json", "foxglove/layout.json"):
+        assert f"{path}: same" in out, path
+    assert "data/rollouts/quality.rrd: not comparable" in out
+    assert "running train@" not in out  # training is never re-run
+
+    lock = yaml.safe_load((project / "dvc.lock").read_text())
+    for out_entry in lock["stages"]["criteria"]["outs"]:
+        if out_entry["path"] == "reports/criteria.json":
+            out_entry["md5"] = "0" * 32
+    (project / "dvc.lock").write_text(yaml.safe_dump(lock, sort_keys=False))
+    run(project, "git", "commit", "-qam", "a wrong hash")
+    tampered = run(project, sys.executable, "pipeline/verify.py", "--stage", "criteria", check=False)
+    assert tampered.returncode == 1
+    assert "reports/criteria.json: DIFFERS (dvc.lock 000000000000" in tampered.stdout

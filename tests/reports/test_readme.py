@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
@@ -10,7 +9,7 @@ import pytest
 from helpers import ROOT
 from guidewire.config import ConfigError, load_params
 from guidewire.geometry import build_arch
-from guidewire.reports.readme import BLOCK, fill_readme, sections, training_section
+from guidewire.reports.readme import BLOCK, fill_readme, first_held, sections, training_section
 
 
 def test_committed_readme_blocks_match_the_committed_artifacts() -> None:
@@ -28,7 +27,12 @@ def test_a_changed_number_is_caught(tmp_path: Path) -> None:
     block = training_section({"baseline": {"best_step": 30000, "best_success_rate": 1.0, "final_success_rate": 0.98}},
                              {"baseline": {"wall_time_s": 600.0, "env_steps_per_s": 150.0}})
     filled = fill_readme(text, {"training": block})
-    assert "| baseline | 30,000 | 100% | 98% | 10.0 min | 150 |" in filled and "old" not in filled
+    assert "| baseline | – | 30,000 | 100% | 98% | 10.0 min | 150 |" in filled and "old" not in filled
+    curve = {"step": [10, 20, 30, 40, 50], "success_rate": [0.5, 0.96, 0.9, 0.95, 1.0]}
+    assert first_held(curve["success_rate"], curve["step"]) == 40  # 0.96 alone does not hold
+    with_curve = training_section({"baseline": {"best_step": 50, "best_success_rate": 1.0, "final_success_rate": 1.0}},
+                                  {}, {"baseline": curve})
+    assert "| baseline | 40 | 50 | 100% | 100% | – | – |" in with_curve
     with pytest.raises(ConfigError, match="no generator for the block generated:training"):
         fill_readme(text, {})
     with pytest.raises(ConfigError, match="file not found"):

@@ -20,6 +20,7 @@ from typing import Any
 
 from guidewire.config import ConfigError
 from guidewire.geometry import Arch
+from guidewire.reports.curves import read_curve
 
 BLOCK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)",
                    re.DOTALL)
@@ -37,15 +38,26 @@ def arch_section(arch: Arch) -> str:
             f"a target region {arch.target_length_mm:.1f} mm long (`python pipeline/geometry.py`).\n")
 
 
-def training_section(metrics: Mapping[str, Mapping[str, Any]], timing: Mapping[str, Mapping[str, Any]]) -> str:
-    lines = ["| controller | kept checkpoint (step) | its selection success | final success | wall time | "
-             "env steps/s |", "|---|---|---|---|---|---|"]
+def first_held(success: list[float], steps: list[int], threshold: float = 0.95, hold: int = 2) -> int | None:
+    """The first step from which the selection success stays >= ``threshold`` for ``hold`` evaluations."""
+    for i in range(len(success) - hold + 1):
+        if all(x >= threshold for x in success[i:i + hold]):
+            return steps[i]
+    return None
+
+
+def training_section(metrics: Mapping[str, Mapping[str, Any]], timing: Mapping[str, Mapping[str, Any]],
+                     curves: Mapping[str, Mapping[str, list]] | None = None) -> str:
+    lines = ["| controller | first step at >= 95% selection success (held twice) | kept checkpoint (step) | "
+             "its selection success | final success | wall time | env steps/s |", "|---|---|---|---|---|---|---|"]
     for name, m in metrics.items():
         t = timing.get(name, {})
         wall = f"{t['wall_time_s'] / 60:.1f} min" if "wall_time_s" in t else "–"
         speed = f"{t['env_steps_per_s']:.0f}" if "env_steps_per_s" in t else "–"
-        lines.append(f"| {name} | {m['best_step']:,} | {100 * m['best_success_rate']:.0f}% | "
-                     f"{100 * m['final_success_rate']:.0f}% | {wall} | {speed} |")
+        curve = (curves or {}).get(name)
+        held = first_held(curve["success_rate"], curve["step"]) if curve else None
+        lines.append(f"| {name} | {'–' if held is None else f'{held:,}'} | {m['best_step']:,} | "
+                     f"{100 * m['best_success_rate']:.0f}% | {100 * m['final_success_rate']:.0f}% | {wall} | {speed} |")
     return "\n".join(lines) + "\n"
 
 
@@ -100,7 +112,7 @@ def benchmark_section(results: list[Mapping[str, Any]]) -> str:
                   f"{100 * r['share_updates']:.0f}% / {100 * r['share_env']:.0f}% / {100 * r['share_evaluation']:.0f}%")
         lines.append(
             f"| {r['label']} | {r['controller']} | {steps} | {wall} | {r['env_steps']:,}, {r['wall_s'] / 60:.1f} min"
-            f" ({r.get('stopped_by', '')}) | {100 * r['final_success_rate']:.0f}% | "
+            f" ({r.get('stopped_by', 'max_minutes')}) | {100 * r['final_success_rate']:.0f}% | "
             f"{r['final_mean_contact_force_mN']:.2f} mN | {_or_dash(r['ms_per_update'], '.1f')} | "
             f"{_or_dash(r['ms_per_env_step'], '.2f')} | {shares} |")
     return "\n".join(lines) + "\n"
@@ -111,12 +123,13 @@ def sections(reports: Path, arch: Arch, controllers: list[str], benchmarks: Path
     metrics = {c: _read_json(reports / f"metrics/train_{c}.json") for c in controllers}
     timing = {c: _read_json(reports / f"timing/train_{c}.json") for c in controllers
               if (reports / f"timing/train_{c}.json").is_file()}
+    curves = {c: read_curve(reports / f"curves/{c}.csv").to_dict(as_series=False) for c in controllers}
     table = reports / "table1.md"
     if not table.is_file():
         raise ConfigError(f"{table}: file not found (run the pipeline first)")
     return {
         "arch": arch_section(arch),
-        "training": training_section(metrics, timing),
+        "training": training_section(metrics, timing, curves),
         "table1": table.read_text().rstrip("\n") + "\n",
         "headline": headline_section(_read_json(reports / "criteria.json")),
     } | ({"time_to_success": benchmark_section([_read_json(p) for p in sorted(benchmarks.glob("*.json"))])}
