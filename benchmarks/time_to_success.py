@@ -28,31 +28,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
 import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
+
+from _timing import StepTimer, UpdateTimer
 
 from guidewire.config import ConfigError, Params, parse_params
 from guidewire.control.evaluation import curve_row, run_episodes
 from guidewire.control.training import make_sac, make_training_env
 from guidewire.env import AorticArchEnv
 from guidewire.geometry import build_arch
-
-
-class StepTimer(gym.Wrapper):
-    """Accumulates the wall time spent inside ``env.step`` [s]."""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.seconds = 0.0
-
-    def step(self, action):
-        start = time.perf_counter()
-        out = self.env.step(action)
-        self.seconds += time.perf_counter() - start
-        return out
 
 
 def params_with(path: Path, settings: list[str]) -> Params:
@@ -172,16 +158,7 @@ def main() -> None:
     timer = StepTimer(env.env)
     env.env = timer
     model = make_sac(env, params, params.seed)
-    update_seconds = 0.0
-    original_train = model.train
-
-    def timed_train(*a, **k):
-        nonlocal update_seconds
-        begin = time.perf_counter()
-        original_train(*a, **k)
-        update_seconds += time.perf_counter() - begin
-
-    model.train = timed_train
+    updates = UpdateTimer(model)
     watch = SuccessWatch(params, args.controller, arch, args.threshold, args.hold, 60 * args.max_minutes)
     model.learn(total_timesteps=args.max_steps, callback=watch, progress_bar=False)
     wall = time.perf_counter() - watch.start
@@ -201,12 +178,12 @@ def main() -> None:
         "final_success_rate": last.get("success_rate"),
         "final_mean_contact_force_mN": last.get("mean_contact_force_mN"),
         "updates": int(model._n_updates),
-        "ms_per_update": round(1000 * update_seconds / max(model._n_updates, 1), 2),
+        "ms_per_update": round(1000 * updates.seconds / max(model._n_updates, 1), 2),
         "ms_per_env_step": round(1000 * timer.seconds / max(model.num_timesteps, 1), 3),
-        "share_updates": round(update_seconds / wall, 3),
+        "share_updates": round(updates.seconds / wall, 3),
         "share_env": round(timer.seconds / wall, 3),
         "share_evaluation": round(watch.eval_seconds / wall, 3),
-        "share_other": round(1 - (update_seconds + timer.seconds + watch.eval_seconds) / wall, 3),
+        "share_other": round(1 - (updates.seconds + timer.seconds + watch.eval_seconds) / wall, 3),
         "curve": [{k: r[k] for k in ("step", "success_rate", "mean_contact_force_mN", "wall_s")}
                   for r in watch.rows],
         "sac": params.sac.model_dump(mode="json"),

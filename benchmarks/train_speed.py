@@ -14,26 +14,13 @@ import json
 import platform
 import time
 
-import gymnasium as gym
 import torch
+
+from _timing import StepTimer, UpdateTimer
 
 from guidewire.config import load_params
 from guidewire.control.training import make_sac, make_training_env
 from guidewire.geometry import build_arch
-
-
-class StepTimer(gym.Wrapper):
-    """Accumulates the wall time spent inside ``env.step`` [s]."""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.seconds = 0.0
-
-    def step(self, action):
-        start = time.perf_counter()
-        out = self.env.step(action)
-        self.seconds += time.perf_counter() - start
-        return out
 
 
 def main() -> None:
@@ -52,16 +39,7 @@ def main() -> None:
     sac = params.sac.model_copy(update={"learning_starts": warmup})
     model = make_sac(env, params.model_copy(update={"sac": sac}), seed=0)
     model.learn(total_timesteps=warmup + 10)  # fill the buffer past learning_starts, compile nothing
-    update_seconds = 0.0
-    original_train = model.train
-
-    def timed_train(*a, **k):
-        nonlocal update_seconds
-        start = time.perf_counter()
-        original_train(*a, **k)
-        update_seconds += time.perf_counter() - start
-
-    model.train = timed_train
+    updates = UpdateTimer(model)
     timed.seconds = 0.0
     start = time.perf_counter()
     model.learn(total_timesteps=args.steps, reset_num_timesteps=False)
@@ -75,10 +53,10 @@ def main() -> None:
         "train_freq": params.sac.train_freq,
         "gradient_steps": params.sac.gradient_steps,
         "share_env_step": round(timed.seconds / wall, 3),
-        "share_gradient_updates": round(update_seconds / wall, 3),
-        "share_other": round(1 - (timed.seconds + update_seconds) / wall, 3),
+        "share_gradient_updates": round(updates.seconds / wall, 3),
+        "share_other": round(1 - (timed.seconds + updates.seconds) / wall, 3),
         "ms_per_env_step": round(1000 * timed.seconds / args.steps, 3),
-        "ms_per_update_call": round(1000 * update_seconds / max(args.steps // params.sac.train_freq, 1), 3),
+        "ms_per_update_call": round(1000 * updates.seconds / max(args.steps // params.sac.train_freq, 1), 3),
         "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
     }))
 
