@@ -39,6 +39,7 @@ from guidewire.control.evaluation import curve_row, run_episodes
 from guidewire.control.training import make_sac, make_training_env
 from guidewire.env import AorticArchEnv
 from guidewire.geometry import build_arch
+from guidewire.reports.curves import first_held
 
 
 def params_with(path: Path, settings: list[str]) -> Params:
@@ -58,6 +59,12 @@ def params_with(path: Path, settings: list[str]) -> Params:
             raise ConfigError(f"--set {setting}: {key} is not a key of {path}")
         node[leaf] = yaml.safe_load(value)
     return parse_params(raw, f"{path} with --set")
+
+
+def _held_row(rows: list[dict[str, Any]], threshold: float, hold: int) -> dict[str, Any] | None:
+    """The evaluation row from which the success rate stayed >= ``threshold`` for ``hold`` rows, if any."""
+    step = first_held([r["success_rate"] for r in rows], [r["step"] for r in rows], threshold, hold)
+    return next((r for r in rows if r["step"] == step), None) if step is not None else None
 
 
 class SuccessWatch(BaseCallback):
@@ -98,9 +105,9 @@ class SuccessWatch(BaseCallback):
         row = curve_row(self.num_timesteps, episodes) | {"wall_s": round(time.perf_counter() - self.start, 1)}
         self.rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
-        recent = self.rows[-self.hold:]
-        if len(recent) == self.hold and all(r["success_rate"] >= self.threshold for r in recent):
-            self.reached = {"steps": recent[0]["step"], "wall_s": recent[0]["wall_s"]}
+        held = _held_row(self.rows, self.threshold, self.hold)
+        if held is not None:
+            self.reached = {"steps": held["step"], "wall_s": held["wall_s"]}
             self.stop_reason = "reached"
             return False
         if row["wall_s"] >= self.max_wall_s:
@@ -113,11 +120,7 @@ def summary_of_log(log: Path, label: str, threshold: float, hold: int) -> dict[s
     """The curve part of the JSON object from a run's stderr (one evaluation row per line), for a run that
     was stopped before it could print its own; the time split is unknown there (null)."""
     rows = [json.loads(line) for line in log.read_text().splitlines() if line.startswith("{")]
-    reached = None
-    for i in range(len(rows) - hold + 1):
-        if all(r["success_rate"] >= threshold for r in rows[i:i + hold]):
-            reached = rows[i]
-            break
+    reached = _held_row(rows, threshold, hold)
     last = rows[-1]
     return {"label": label, "controller": "baseline", "settings": [], "threshold": threshold, "hold": hold,
             "reached": reached is not None, "stopped_by": "killed (summary from its log)",

@@ -9,7 +9,8 @@ import pytest
 from helpers import ROOT
 from guidewire.config import ConfigError, load_params
 from guidewire.geometry import build_arch
-from guidewire.reports.readme import BLOCK, fill_readme, first_held, sections, training_section
+from guidewire.reports.curves import first_held
+from guidewire.reports.readme import BLOCK, fill_readme, sections, training_section
 
 
 def test_committed_readme_blocks_match_the_committed_artifacts() -> None:

@@ -36,6 +36,15 @@ def read_curve(source: str | Path | pl.DataFrame) -> pl.DataFrame:
     return frame.sort("step")
 
 
+def first_held(success: list[float], steps: list[int], threshold: float = 0.95, hold: int = 2) -> int | None:
+    """The first step from which the success rate stays >= ``threshold`` for ``hold`` evaluations in a row
+    (None if it never does): when a learning curve first reached a level and kept it."""
+    for i in range(len(success) - hold + 1):
+        if all(x >= threshold for x in success[i:i + hold]):
+            return steps[i]
+    return None
+
+
 def read_best_step(path: str | Path) -> int:
     """``best_step`` of a training metrics file (``reports/metrics/train_<controller>.json``): the step of
     the checkpoint the run kept.
@@ -54,4 +63,4 @@ def read_best_step(path: str | Path) -> int:
     return step
 
 
-__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "read_best_step", "read_curve"]
+__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "first_held", "read_best_step", "read_curve"]

@@ -20,7 +20,7 @@ from typing import Any
 
 from guidewire.config import ConfigError
 from guidewire.geometry import Arch
-from guidewire.reports.curves import read_curve
+from guidewire.reports.curves import first_held, read_curve
 
 BLOCK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)",
                    re.DOTALL)
@@ -36,14 +36,6 @@ def arch_section(arch: Arch) -> str:
     walls = sum(len(w) for w in arch.walls)
     return (f"The default arch has {len(arch.centerlines.edges)} centerline edges, {walls} wall points and "
             f"a target region {arch.target_length_mm:.1f} mm long (`python pipeline/geometry.py`).\n")
-
-
-def first_held(success: list[float], steps: list[int], threshold: float = 0.95, hold: int = 2) -> int | None:
-    """The first step from which the selection success stays >= ``threshold`` for ``hold`` evaluations."""
-    for i in range(len(success) - hold + 1):
-        if all(x >= threshold for x in success[i:i + hold]):
-            return steps[i]
-    return None
 
 
 def training_section(metrics: Mapping[str, Mapping[str, Any]], timing: Mapping[str, Mapping[str, Any]],
