@@ -18,73 +18,81 @@ stages:
           cache: false
 
   train:
-    foreach: ${controllers}
-    do:
-      cmd: >-
-        python pipeline/train.py --controller ${key} --params params.yaml --arch data/geometry/arch.json
-        --runs data/train_runs --models data/models --model-dir data/models/${key}
-        --curve reports/curves/${key}.csv --metrics reports/metrics/train_${key}.json
-        --timing reports/timing/train_${key}.json
-      deps:
-        - pipeline/train.py
-        - pipeline/_cli.py
-        - data/geometry/arch.json
-        - src/guidewire/__init__.py
-        - src/guidewire/config.py
-        - src/guidewire/rewards.py
-        - src/guidewire/control
-        - src/guidewire/env
-        - src/guidewire/geometry
-        - src/guidewire/sim
-      params:
-        - seed
-        - sim
-        - env
-        - sac
-        - train
-        - controllers.${key}
-      outs:
-        - data/models/${key}:
-            cache: false
-        - reports/timing/train_${key}.json:
-            cache: false
-      metrics:
-        - reports/metrics/train_${key}.json:
-            cache: false
-      plots:
-        - reports/curves/${key}.csv:
-            cache: false
-            x: step
-            y: success_rate
+    matrix:
+      controller: ${controllers}
+      seed: ${train.seeds}
+    cmd: >-
+      python pipeline/train.py --controller ${item.controller} --seed ${item.seed} --params params.yaml
+      --arch data/geometry/arch.json --runs data/train_runs --models data/models
+      --model-dir data/models/${item.controller}-seed${item.seed}
+      --curve reports/curves/${item.controller}-seed${item.seed}.csv
+      --metrics reports/metrics/train_${item.controller}-seed${item.seed}.json
+      --timing reports/timing/train_${item.controller}-seed${item.seed}.json
+    deps:
+      - pipeline/train.py
+      - pipeline/_cli.py
+      - data/geometry/arch.json
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/rewards.py
+      - src/guidewire/control
+      - src/guidewire/env
+      - src/guidewire/geometry
+      - src/guidewire/sim
+    params:
+      - seed
+      - sim
+      - env
+      - sac
+      - train
+      - controllers.${item.controller}
+    outs:
+      - data/models/${item.controller}-seed${item.seed}:
+          cache: false
+      - reports/timing/train_${item.controller}-seed${item.seed}.json:
+          cache: false
+    metrics:
+      - reports/metrics/train_${item.controller}-seed${item.seed}.json:
+          cache: false
+    plots:
+      - reports/curves/${item.controller}-seed${item.seed}.csv:
+          cache: false
+          x: step
+          y: success_rate
 
   evaluate:
-    foreach: ${controllers}
-    do:
-      cmd: >-
-        python pipeline/evaluate.py --controller ${key} --params params.yaml --arch data/geometry/arch.json
-        --model data/models/${key}/best.zip --mcap data/rollouts/${key}.mcap --rrd data/rollouts/${key}.rrd
-      deps:
-        - pipeline/evaluate.py
-        - pipeline/_cli.py
-        - data/geometry/arch.json
-        - data/models/${key}
-        - src/guidewire/__init__.py
-        - src/guidewire/config.py
-        - src/guidewire/rewards.py
-        - src/guidewire/control
-        - src/guidewire/env
-        - src/guidewire/geometry
-        - src/guidewire/sim
-        - src/guidewire/recording
-      params:
-        - seed
-        - sim
-        - env
-        - evaluate
-        - controllers.${key}
-      outs:
-        - data/rollouts/${key}.mcap
-        - data/rollouts/${key}.rrd
+    matrix:
+      controller: ${controllers}
+      seed: ${train.seeds}
+    cmd: >-
+      python pipeline/evaluate.py --controller ${item.controller} --params params.yaml
+      --arch data/geometry/arch.json --model data/models/${item.controller}-seed${item.seed}/best.zip
+      --mcap data/rollouts/${item.controller}-seed${item.seed}.mcap
+      --rrd data/rollouts/${item.controller}-seed${item.seed}.rrd
+    deps:
+      - pipeline/evaluate.py
+      - pipeline/_cli.py
+      - data/geometry/arch.json
+      - data/models/${item.controller}-seed${item.seed}
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/rewards.py
+      - src/guidewire/control
+      - src/guidewire/env
+      - src/guidewire/geometry
+      - src/guidewire/sim
+      - src/guidewire/recording
+    params:
+      - seed
+      - sim
+      - env
+      - evaluate
+      - controllers.${item.controller}
+    outs:
+      - data/rollouts/${item.controller}-seed${item.seed}.mcap
+      - data/rollouts/${item.controller}-seed${item.seed}.rrd
 
   evaluate_heuristic:
     cmd: >-
@@ -96,6 +104,7 @@ stages:
       - data/geometry/arch.json
       - src/guidewire/__init__.py
       - src/guidewire/config.py
+      - src/guidewire/io.py
       - src/guidewire/rewards.py
       - src/guidewire/control
       - src/guidewire/env
@@ -111,11 +120,58 @@ stages:
       - data/rollouts/heuristic.mcap
       - data/rollouts/heuristic.rrd
 
+  criteria_run:
+    matrix:
+      controller: ${controllers}
+      seed: ${train.seeds}
+    cmd: >-
+      python pipeline/criteria_run.py --log data/rollouts/${item.controller}-seed${item.seed}.mcap
+      --controller ${item.controller} --seed ${item.seed}
+      --out reports/criteria_runs/${item.controller}-seed${item.seed}.json
+      --episodes reports/criteria_runs/${item.controller}-seed${item.seed}_episodes.csv
+    deps:
+      - pipeline/criteria_run.py
+      - pipeline/_cli.py
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/criteria.py
+      - src/guidewire/geometry
+      - src/guidewire/reports
+      - src/guidewire/recording
+      - data/rollouts/${item.controller}-seed${item.seed}.mcap
+    outs:
+      - reports/criteria_runs/${item.controller}-seed${item.seed}.json:
+          cache: false
+      - reports/criteria_runs/${item.controller}-seed${item.seed}_episodes.csv:
+          cache: false
+
+  criteria_heuristic:
+    cmd: >-
+      python pipeline/criteria_run.py --log data/rollouts/heuristic.mcap --controller heuristic
+      --out reports/criteria_runs/heuristic.json --episodes reports/criteria_runs/heuristic_episodes.csv
+    deps:
+      - pipeline/criteria_run.py
+      - pipeline/_cli.py
+      - src/guidewire/__init__.py
+      - src/guidewire/config.py
+      - src/guidewire/io.py
+      - src/guidewire/criteria.py
+      - src/guidewire/geometry
+      - src/guidewire/reports
+      - src/guidewire/recording
+      - data/rollouts/heuristic.mcap
+    outs:
+      - reports/criteria_runs/heuristic.json:
+          cache: false
+      - reports/criteria_runs/heuristic_episodes.csv:
+          cache: false
+
   criteria:
     cmd: >-
-      python pipeline/criteria.py --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
-      --log heuristic=data/rollouts/heuristic.mcap --metrics reports/criteria.json
-      --table-md reports/table1.md --table-csv reports/table1.csv
+      python pipeline/criteria.py --params params.yaml --runs reports/criteria_runs
+      --metrics reports/criteria.json --table-md reports/table1.md --table-csv reports/table1.csv
+      --seeds-csv reports/table1_seeds.csv --claims-md reports/claims.md --claims-csv reports/claims.csv
     deps:
       - pipeline/criteria.py
       - pipeline/_cli.py
@@ -126,9 +182,11 @@ stages:
       - src/guidewire/geometry
       - src/guidewire/reports
       - src/guidewire/recording
-      - data/rollouts/baseline.mcap
-      - data/rollouts/quality.mcap
-      - data/rollouts/heuristic.mcap
+      - reports/criteria_runs
+    params:
+      - seed
+      - controllers
+      - train.seeds
     metrics:
       - reports/criteria.json:
           cache: false
@@ -137,16 +195,21 @@ stages:
           cache: false
       - reports/table1.csv:
           cache: false
+      - reports/table1_seeds.csv:
+          cache: false
+      - reports/claims.md:
+          cache: false
+      - reports/claims.csv:
+          cache: false
 
   figures:
     cmd: >-
-      python pipeline/figures.py --arch data/geometry/arch.json
-      --curve baseline=reports/curves/baseline.csv --curve quality=reports/curves/quality.csv
-      --train-metrics baseline=reports/metrics/train_baseline.json
-      --train-metrics quality=reports/metrics/train_quality.json
-      --log baseline=data/rollouts/baseline.mcap --log quality=data/rollouts/quality.mcap
+      python pipeline/figures.py --params params.yaml --arch data/geometry/arch.json
+      --curves reports/curves --train-metrics reports/metrics
+      --log baseline=data/rollouts/baseline-seed${train.seeds[0]}.mcap
+      --log quality=data/rollouts/quality-seed${train.seeds[0]}.mcap
       --learning-curves reports/figures/learning_curves.png --trajectories reports/figures/trajectories.png
-      --comparison data/rollouts/comparison.rrd --params params.yaml
+      --comparison data/rollouts/comparison.rrd
     deps:
       - pipeline/figures.py
       - pipeline/_cli.py
@@ -158,13 +221,14 @@ stages:
       - src/guidewire/criteria.py
       - src/guidewire/recording
       - data/geometry/arch.json
-      - reports/curves/baseline.csv
-      - reports/curves/quality.csv
-      - reports/metrics/train_baseline.json
-      - reports/metrics/train_quality.json
-      - data/rollouts/baseline.mcap
-      - data/rollouts/quality.mcap
+      - reports/curves
+      - reports/metrics
+      - data/rollouts/baseline-seed${train.seeds[0]}.mcap
+      - data/rollouts/quality-seed${train.seeds[0]}.mcap
     params:
+      - seed
+      - controllers
+      - train.seeds
       - sim.wire_diameter_mm
       - env.target_threshold_mm
     outs:
@@ -199,8 +263,8 @@ plots:
       template: linear
       x: step
       y:
-        reports/curves/baseline.csv: success_rate
-        reports/curves/quality.csv: success_rate
-      title: Success rate during training (paper Fig. 2)
+        reports/curves/baseline-seed0.csv: success_rate
+        reports/curves/quality-seed0.csv: success_rate
+      title: Success rate during training, training seed 0 (paper Fig. 2; reports/figures/learning_curves.png has every seed)
       x_label: environment steps
       y_label: success rate

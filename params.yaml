@@ -71,7 +71,8 @@ train:
   eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...
   torch_threads: 1
-  parallel: true              # the first train stage also starts the other controllers: one core each
+  parallel: true              # the first train stage also submits every other out-of-date run
+  seeds: [0, 1, 2]            # training seeds: one run per controller and seed
 
 # Final evaluation of each best checkpoint.
 evaluate:

@@ -1,35 +1,60 @@
-"""Stage `criteria`: rollout logs (MCAP) -> the paper's criteria (DVC metrics) and Tab. 1 (Markdown, CSV)."""
+"""Stage `criteria`: every run's criteria (`criteria_run` stages) -> the across-seed criteria (DVC metrics),
+Tab. 1 (Markdown, CSV), the per-seed table and the paper's claims checked (Markdown, CSV)."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from _cli import run_stage
 
-from guidewire.criteria import criteria_json, dumps_criteria, read_logs
+from guidewire.config import load_params
+from guidewire.criteria import dumps_criteria
 from guidewire.io import staged_outputs
-from guidewire.reports.args import named_paths
+from guidewire.reports.claims import claim_rows, claims_csv, claims_markdown
+from guidewire.reports.seeds import HEURISTIC, aggregate, comparison_name, read_runs, run_stem, seeds_csv
 from guidewire.reports.table import table1_csv, table1_markdown
+
+
+def _fmt(x: float | None) -> str:
+    return "–" if x is None else f"{x:.3f}"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--log", action="append", required=True, metavar="NAME=PATH",
-                        help="input: a controller's rollout log (repeat; table columns in this order)")
+    parser.add_argument("--params", required=True, help="input: params.yaml (controllers, train.seeds, seed)")
+    parser.add_argument("--runs", required=True, help="input: the folder of the per-run criteria")
     parser.add_argument("--metrics", required=True, help="output: criteria.json")
     parser.add_argument("--table-md", required=True, help="output: table1.md")
     parser.add_argument("--table-csv", required=True, help="output: table1.csv")
+    parser.add_argument("--seeds-csv", required=True, help="output: table1_seeds.csv (one row per run)")
+    parser.add_argument("--claims-md", required=True, help="output: claims.md")
+    parser.add_argument("--claims-csv", required=True, help="output: claims.csv")
     args = parser.parse_args()
 
-    logs = named_paths(args.log, "--log")
-    criteria = criteria_json(read_logs(logs))
-    with staged_outputs(args.metrics, args.table_md, args.table_csv) as (metrics_tmp, md_tmp, csv_tmp):
-        metrics_tmp.write_text(dumps_criteria(criteria))
-        md_tmp.write_text(table1_markdown(criteria, sources={n: str(p) for n, p in logs.items()}))
-        csv_tmp.write_text(table1_csv(criteria))
-    for name, c in criteria.items():
-        print(f"{name}: {c['episodes']} episodes, success {c['success_rate']:.3f}, "
-              f"mean/max contact force {c['mean_contact_force_mN']:.2f}/{c['max_contact_force_mN']:.2f} mN")
+    params = load_params(args.params)
+    controllers, seeds, folder = list(params.controllers), list(params.train.seeds), Path(args.runs)
+    trained, heuristic = read_runs(folder, controllers, seeds)
+    metrics = aggregate(trained, heuristic, seed=params.seed)
+    columns = {name: metrics[name] for name in [*controllers, HEURISTIC]}
+    comparison = metrics.get(comparison_name("quality"))
+    sources = {c: ", ".join(str(folder / f"{run_stem(c, s)}.json") for s in seeds) for c in controllers}
+    sources[HEURISTIC] = str(folder / f"{run_stem(HEURISTIC, None)}.json")
+    claims = claim_rows(metrics)
+    outputs = (args.metrics, args.table_md, args.table_csv, args.seeds_csv, args.claims_md, args.claims_csv)
+    with staged_outputs(*outputs) as (metrics_tmp, md_tmp, csv_tmp, seeds_tmp, claims_md_tmp, claims_csv_tmp):
+        metrics_tmp.write_text(dumps_criteria(metrics))
+        md_tmp.write_text(table1_markdown(columns, sources=sources, comparison=comparison))
+        csv_tmp.write_text(table1_csv(columns, comparison=comparison))
+        seeds_tmp.write_text(seeds_csv(trained, heuristic))
+        claims_md_tmp.write_text(claims_markdown(claims, seeds, metrics[controllers[0]]["episodes_per_run"]))
+        claims_csv_tmp.write_text(claims_csv(claims))
+    for name in controllers:
+        c = metrics[name]
+        print(f"{name}: {len(seeds)} seeds x {c['episodes_per_run']} episodes, success {_fmt(c['success_rate'])}, "
+              f"mean/max contact force {_fmt(c['mean_contact_force_mN'])}/{_fmt(c['max_contact_force_mN'])} mN")
+    for row in claims:
+        print(f"quality {row['claim']}: {row['verdict']}")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """`make readme`: rewrite the README's generated blocks from the pipeline's artifacts (not a stage).
 
-    .venv/bin/python pipeline/readme.py [--check]
+    .venv/bin/python pipeline/readme.py [--check] [--params P --reports DIR --readme FILE --benchmarks DIR]
 
-``--check`` changes nothing and exits with 1 when the README differs from what the artifacts give.
+``--check`` changes nothing and exits with 1 when the README differs from what the artifacts give. The
+paths default to this repository's.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from _cli import run_stage
 from guidewire.config import load_params
 from guidewire.geometry import build_arch
 from guidewire.reports.readme import fill_readme, sections
+from guidewire.reports.args import run_name
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,16 +24,20 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="only report whether the README is current")
+    parser.add_argument("--params", type=Path, default=ROOT / "params.yaml", help="controllers and training seeds")
+    parser.add_argument("--reports", type=Path, default=ROOT / "reports", help="the reports/ folder to read")
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md", help="the README to fill")
+    parser.add_argument("--benchmarks", type=Path, default=ROOT / "benchmarks/results/time_to_success",
+                        help="the time-to-success results")
     args = parser.parse_args()
-    params = load_params(ROOT / "params.yaml")
-    readme = ROOT / "README.md"
-    text = readme.read_text()
-    filled = fill_readme(text, sections(ROOT / "reports", build_arch(params.geometry), list(params.controllers),
-                                 ROOT / "benchmarks/results/time_to_success"))
+    params = load_params(args.params)
+    runs = [run_name(c, s) for c in params.controllers for s in params.train.seeds]
+    text = args.readme.read_text()
+    filled = fill_readme(text, sections(args.reports, build_arch(params.geometry), runs, args.benchmarks))
     if args.check:
         print("README: generated blocks are current" if filled == text else "README: generated blocks are stale")
         raise SystemExit(0 if filled == text else 1)
-    readme.write_text(filled)
+    args.readme.write_text(filled)
     print("README: generated blocks rewritten")
 
 

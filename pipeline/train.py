@@ -1,7 +1,9 @@
-"""Stage `train@<controller>`: SAC on guidewire/AorticArch-v0 -> best checkpoint, learning curve, metrics.
+"""Stage `train@<controller>-<seed>`: SAC on guidewire/AorticArch-v0 with one training seed -> best
+checkpoint, learning curve, metrics.
 
-With ``train.parallel`` the first train stage also starts every other out-of-date controller in the
-background (one core each); later train stages then only wait for theirs. See guidewire.control.runs.
+With ``train.parallel`` the first train stage also submits every other out-of-date run as a Ray task
+(one core each, queued when there are more runs than cores) and waits for them all; later train stages
+then find their runs done and only export. See guidewire.control.runs.
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ from pathlib import Path
 from _cli import run_stage
 
 from guidewire.config import load_params
-from guidewire.control.runs import RunManager, exported_key, export_run
+from guidewire.control.runs import RunManager, export_run, run_name
 from guidewire.geometry import load_arch
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--controller", required=True)
+    parser.add_argument("--seed", type=int, required=True, help="training seed (one of train.seeds)")
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--arch", required=True, help="input: arch.json")
     parser.add_argument("--runs", default="data/train_runs", help="work directories of the training runs")
@@ -31,18 +34,15 @@ def main() -> None:
 
     params = load_params(args.params)
     params.controller(args.controller)
-    load_arch(args.arch)  # a clear error now rather than in a background worker
+    params.for_training_seed(args.seed)
+    load_arch(args.arch)  # a clear error now rather than in a Ray task
     manager = RunManager(Path(args.runs), Path(args.params), Path(args.arch), params)
-    if params.train.parallel:
-        for other in params.controllers:
-            if other != args.controller and exported_key(Path(args.models) / other) != manager.key(other):
-                manager.ensure_started(other)
-    manager.ensure_started(args.controller)
-    manager.wait(args.controller)
-    metrics = export_run(manager.workdir(args.controller), Path(args.model_dir), Path(args.curve),
-                         Path(args.metrics), manager.key(args.controller),
-                         Path(args.timing) if args.timing else None)
-    print(f"{args.controller}: best success {metrics['best_success_rate']:.3f} at step {metrics['best_step']}, "
+    mine = (args.controller, args.seed)
+    others = manager.out_of_date(Path(args.models)) if params.train.parallel else []
+    manager.train([mine, *others])
+    metrics = export_run(manager.workdir(*mine), Path(args.model_dir), Path(args.curve), Path(args.metrics),
+                         manager.key(*mine), Path(args.timing) if args.timing else None)
+    print(f"{run_name(*mine)}: best success {metrics['best_success_rate']:.3f} at step {metrics['best_step']}, "
           f"{metrics['env_steps_per_s']:.0f} env steps/s")
 
 

@@ -51,7 +51,12 @@ def upstream(lock: dict) -> dict[str, set[str]]:
     """For every stage of dvc.lock, the stages whose outputs it reads."""
     stages = lock["stages"]
     producer = {out["path"]: name for name, s in stages.items() for out in s.get("outs", [])}
-    return {name: {producer[d["path"]] for d in s.get("deps", []) if producer.get(d["path"], name) != name}
+
+    def producers(dep: str) -> set[str]:
+        """The stages writing ``dep`` or, for a folder dep, any output inside it."""
+        return {name for path, name in producer.items() if path == dep or path.startswith(dep.rstrip("/") + "/")}
+
+    return {name: {p for d in s.get("deps", []) for p in producers(d["path"]) if p != name}
             for name, s in stages.items()}
 
 

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 TINY = {
     "sac": {"net_arch": [32, 32], "batch_size": 32, "buffer_size": 5000, "learning_starts": 100},
-    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3},
+    "train": {"total_steps": 600, "eval_freq": 200, "eval_episodes": 3, "seeds": [0, 1]},
     "evaluate": {"episodes": 4, "rerun_episodes": 2},
 }
 """Params small enough that the whole pipeline runs in about a minute."""

@@ -32,47 +32,14 @@ MAIN_GUARD = re.compile(r"^if __name__ == [\"']__main__[\"']:", re.MULTILINE)
 
 
 # ---------------------------------------------------------------------------------------------- stages
-def _substitute(value: Any, variables: dict[str, Any]) -> Any:
-    """``${name}`` (and ``${name.sub}``) of ``variables`` replaced in every string of ``value``."""
-    if isinstance(value, str):
-        def lookup(match: re.Match) -> str:
-            out: Any = variables
-            for part in match.group(1).split("."):
-                out = out[part]
-            return str(out)
-        return re.sub(r"\$\{\s*([\w.]+)\s*\}", lookup, value)
-    if isinstance(value, list):
-        return [_substitute(v, variables) for v in value]
-    if isinstance(value, dict):
-        return {_substitute(k, variables): _substitute(v, variables) for k, v in value.items()}
-    return value
-
-
 def dvc_stages(root: Path) -> dict[str, dict[str, Any]]:
-    """The stages of ``root/dvc.yaml`` by name (``train@baseline``, ...), ``foreach`` expanded with params."""
-    pipeline = yaml.safe_load((root / "dvc.yaml").read_text())
-    params = yaml.safe_load((root / "params.yaml").read_text())
-    stages: dict[str, dict[str, Any]] = {}
-    for name, stage in pipeline["stages"].items():
-        if "foreach" not in stage:
-            stages[name] = _substitute(stage, params)
-            continue
-        items = stage["foreach"]
-        if isinstance(items, str):  # ``${controllers}``: a params value
-            items = params
-            for part in items_name(stage["foreach"]).split("."):
-                items = items[part]
-        pairs = items.items() if isinstance(items, dict) else enumerate(items)
-        for key, item in pairs:
-            label = key if isinstance(items, dict) else item
-            stages[f"{name}@{label}"] = _substitute(stage["do"], {**params, "key": key, "item": item})
-    return stages
+    """The stages of ``root/dvc.yaml`` by name (``train@baseline-0``, ...), ``cmd`` and ``deps``, as DVC
+    itself resolves them (``foreach``, ``matrix`` and ``${...}`` expanded with params.yaml)."""
+    from dvc.repo import Repo
 
-
-def items_name(reference: str) -> str:
-    match = re.fullmatch(r"\$\{\s*([\w.]+)\s*\}", reference.strip())
-    assert match, f"foreach {reference!r} is neither a list, a mapping nor a ${{params}} reference"
-    return match.group(1)
+    with Repo(str(root), uninitialized=True) as repo:
+        return {stage.addressing.split(":")[-1]: {"cmd": stage.cmd, "deps": [d.def_path for d in stage.deps]}
+                for stage in repo.index.stages}
 
 
 def stage_script(stage: dict) -> str:
@@ -187,11 +154,12 @@ def test_every_stage_depends_on_every_module_it_imports() -> None:
 def test_the_walk_finds_the_imports_it_should() -> None:
     """The walk reaches through packages, relative imports and function-level imports."""
     stages = dvc_stages(ROOT)
-    assert {"geometry", "train@baseline", "train@quality", "evaluate@baseline", "evaluate_heuristic",
-            "criteria", "figures"} <= set(stages)
+    assert {"geometry", "train@baseline-0", "train@quality-2", "evaluate@baseline-1", "evaluate_heuristic",
+            "criteria_run@quality-0", "criteria_heuristic", "criteria", "figures"} <= set(stages)
     files = {p.relative_to(ROOT).as_posix() for p in project_files(ROOT, ROOT / "pipeline/train.py")}
     assert {"pipeline/train.py", "pipeline/_cli.py", "src/guidewire/__init__.py", "src/guidewire/config.py",
-            "src/guidewire/control/runs.py", "src/guidewire/control/training.py",  # imported inside a function
+            "src/guidewire/control/runs.py", "src/guidewire/control/worker.py",  # imported inside a function
+            "src/guidewire/control/training.py",
             "src/guidewire/env/aortic_arch.py", "src/guidewire/sim/wire.py",
             "src/guidewire/geometry/arch.py"} <= files
     assert covered("src/guidewire/sim/wire.py", ["src/guidewire/sim"])
@@ -206,11 +174,11 @@ def test_a_removed_dep_is_named(tmp_path: Path) -> None:
     for name in ("pipeline", "src"):
         shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     pipeline = yaml.safe_load((tmp_path / "dvc.yaml").read_text())
-    deps = pipeline["stages"]["train"]["do"]["deps"]
+    deps = pipeline["stages"]["train"]["deps"]
     deps.remove("src/guidewire/geometry")
     (tmp_path / "dvc.yaml").write_text(yaml.safe_dump(pipeline, sort_keys=False))
     missing = missing_deps(tmp_path)
-    assert "train@baseline: src/guidewire/geometry/arch.py" in missing
+    assert "train@baseline-0: src/guidewire/geometry/arch.py" in missing
     assert all(line.startswith("train@") for line in missing)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
-import re
 import shutil
 import sys
 from pathlib import Path
@@ -15,10 +14,12 @@ import pytest
 import yaml
 
 from helpers import TINY, dvc, run
-from guidewire.criteria import CRITERIA
+from guidewire.criteria import compute_criteria, dumps_criteria
 from guidewire.recording import read_rollout, read_rrd_summary
 
-CONTROLLERS = ("baseline", "quality", "heuristic")
+RUNS = tuple(f"{c}-seed{s}" for c in ("baseline", "quality") for s in TINY["train"]["seeds"])
+LOGS = (*RUNS, "heuristic")
+"""Every evaluated run of the tiny pipeline: one per controller and training seed, and the heuristic."""
 
 
 def _sha(path: Path) -> str:
@@ -27,7 +28,7 @@ def _sha(path: Path) -> str:
 
 @pytest.fixture(scope="module")
 def rollouts(tiny_pipeline: Path) -> dict:
-    return {c: read_rollout(tiny_pipeline / f"data/rollouts/{c}.mcap") for c in CONTROLLERS}
+    return {name: read_rollout(tiny_pipeline / f"data/rollouts/{name}.mcap") for name in LOGS}
 
 
 def test_every_step_of_every_episode_is_logged(rollouts):
@@ -40,12 +41,12 @@ def test_every_step_of_every_episode_is_logged(rollouts):
         # A force is logged for every control step but one with a simulation error (null: none measured).
         later = steps.filter(pl.col("step") > 0)
         assert later["contact_force_uN"].is_null().to_list() == later["sim_error"].to_list()
-        assert rollout.metadata["controller"] == name
+        assert rollout.metadata["controller"] == name.split("-seed")[0]
 
 
 def test_same_seeds_and_targets_for_every_controller_disjoint_from_selection(rollouts, params):
     seeds = {name: r.episodes.sort("episode")["seed"].to_list() for name, r in rollouts.items()}
-    first = seeds["baseline"]
+    first = seeds["heuristic"]
     assert all(s == first for s in seeds.values())
     assert first == [params.seed + params.evaluate.seed_offset + i for i in range(TINY["evaluate"]["episodes"])]
     selection = range(params.seed + params.train.eval_seed_offset,
@@ -53,17 +54,18 @@ def test_same_seeds_and_targets_for_every_controller_disjoint_from_selection(rol
     assert not set(first) & set(selection)
     targets = {n: r.episodes.sort("episode").select("target_x_mm", "target_y_mm") for n, r in rollouts.items()}
     for frame in targets.values():
-        assert frame.equals(targets["baseline"])
+        assert frame.equals(targets["heuristic"])
 
 
 def test_log_names_the_model_it_came_from(rollouts, tiny_pipeline):
-    for name in ("baseline", "quality"):
+    for name in RUNS:
         assert rollouts[name].metadata["model_sha256"] == _sha(tiny_pipeline / f"data/models/{name}/best.zip")
+    assert len({rollouts[name].metadata["model_sha256"] for name in RUNS}) == len(RUNS)
     assert rollouts["heuristic"].metadata["model_sha256"] == ""
 
 
 def test_rerun_recordings_hold_the_first_episodes(tiny_pipeline, rollouts):
-    for name in CONTROLLERS:
+    for name in LOGS:
         summary = read_rrd_summary(tiny_pipeline / f"data/rollouts/{name}.rrd")
         assert summary["blueprints"] == 1
         assert {"step", "episode", "sim_time"} <= set(summary["timelines"])
@@ -74,9 +76,9 @@ def test_rerun_recordings_hold_the_first_episodes(tiny_pipeline, rollouts):
 
 
 def test_evaluation_is_byte_identical_when_rerun(tiny_pipeline):
-    path = tiny_pipeline / "data/rollouts/baseline.mcap"
+    path = tiny_pipeline / "data/rollouts/baseline-seed1.mcap"
     before = _sha(path)
-    dvc(tiny_pipeline, "repro", "--force", "--single-item", "evaluate@baseline")
+    dvc(tiny_pipeline, "repro", "--force", "--single-item", "evaluate@baseline-1")
     assert _sha(path) == before
 
 
@@ -87,10 +89,11 @@ def test_episodes_do_not_depend_on_the_number_of_worker_processes(tiny_pipeline,
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     run(tiny_pipeline, sys.executable, "pipeline/evaluate.py", "--controller", "quality",
         "--params", str(tmp_path / "params.yaml"), "--arch", "data/geometry/arch.json",
-        "--model", "data/models/quality/best.zip", "--mcap", str(tmp_path / "q.mcap"), "--rrd", str(tmp_path / "q.rrd"))
+        "--model", "data/models/quality-seed0/best.zip", "--mcap", str(tmp_path / "q.mcap"),
+        "--rrd", str(tmp_path / "q.rrd"))
     single = read_rollout(tmp_path / "q.mcap")
-    assert single.steps.equals(rollouts["quality"].steps)
-    assert single.episodes.equals(rollouts["quality"].episodes)
+    assert single.steps.equals(rollouts["quality-seed0"].steps)
+    assert single.episodes.equals(rollouts["quality-seed0"].episodes)
 
 
 def test_comparison_recording_has_every_controller_on_one_target(tiny_pipeline):
@@ -99,57 +102,34 @@ def test_comparison_recording_has_every_controller_on_one_target(tiny_pipeline):
     assert summary["blueprints"] == 1
 
 
-def test_criteria_and_figures_from_the_logs(tiny_pipeline):
+def test_criteria_and_figures_from_the_logs(tiny_pipeline, rollouts):
+    """Each run's criteria are its own MCAP log's; the aggregate holds every seed's value, in seed order."""
+    runs_folder = tiny_pipeline / "reports/criteria_runs"
+    for name in LOGS:
+        block = json.loads((runs_folder / f"{name}.json").read_text())
+        expected = json.loads(dumps_criteria({"x": compute_criteria(rollouts[name])}))["x"]
+        assert {k: v for k, v in block.items() if k not in ("controller", "seed")} == expected, name
+        assert block["seed"] == (None if name == "heuristic" else int(name.split("-seed")[1]))
     criteria = json.loads((tiny_pipeline / "reports/criteria.json").read_text())
-    assert set(criteria) == set(CONTROLLERS)
-    for name, values in criteria.items():
-        assert values["episodes"] == TINY["evaluate"]["episodes"]
-        assert 0.0 <= values["success_rate"] <= 1.0
-        assert values["navigation_time_s"] > 0
+    assert list(criteria) == ["baseline", "quality", "heuristic", "quality_vs_baseline"]
+    for controller in ("baseline", "quality"):
+        block = criteria[controller]
+        assert block["seeds"] == TINY["train"]["seeds"]
+        assert block["episodes_per_run"] == TINY["evaluate"]["episodes"]
+        per_seed = [json.loads((runs_folder / f"{controller}-seed{s}.json").read_text())["success_rate"]
+                    for s in TINY["train"]["seeds"]]
+        assert block["success_rate_seeds"] == per_seed
+        assert block["success_rate"] == pytest.approx(sum(per_seed) / len(per_seed), abs=1e-6)
+        low, high = block["success_rate_ci95"]
+        assert min(per_seed) - 1e-9 <= low <= block["success_rate"] <= high <= max(per_seed) + 1e-9
+    with open(tiny_pipeline / "reports/table1_seeds.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["controller"], r["seed"]) for r in rows] == \
+        [(name.split("-seed")[0], name.split("-seed")[1]) for name in RUNS] + [("heuristic", "")]
+    claims = (tiny_pipeline / "reports/claims.md").read_text()
+    assert "lowers mean contact force" in claims.lower() or "mean contact force" in claims
     for figure in ("learning_curves.png", "trajectories.png", "arch.png"):
         assert (tiny_pipeline / "reports/figures" / figure).read_bytes()[:4] == b"\x89PNG"
-
-
-def _table_rows(text: str) -> tuple[list[str], dict[str, list[str]]]:
-    """Header and rows (by metric label) of the first Markdown table in ``text`` (Table 1)."""
-    lines = [line for line in text.split("\n\n")[1].splitlines() if line.startswith("|")]
-    cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
-    return cells[0], {row[0]: row[1:] for row in cells[2:]}
-
-
-def test_table_shows_the_numbers_of_criteria_json(tiny_pipeline):
-    """Every number of Table 1 (Markdown and CSV) is the value of reports/criteria.json it stands for."""
-    criteria = json.loads((tiny_pipeline / "reports/criteria.json").read_text())
-    header, rows = _table_rows((tiny_pipeline / "reports/table1.md").read_text())
-    columns = {name: header.index(name) - 1 for name in CONTROLLERS}
-    checked = 0
-    for name, column in columns.items():
-        values = criteria[name]
-        assert rows["Episodes"][column] == str(values["episodes"])
-        assert rows["Simulation errors (steps / episodes)"][column] == \
-            f"{values['sim_error_steps']} / {values['sim_error_episodes']}"
-        for criterion in CRITERIA:
-            cell, mean, ci = rows[criterion.label][column], values[criterion.key], values.get(f"{criterion.key}_ci95")
-            if mean is None:
-                assert cell == "–", (name, criterion.key)
-                continue
-            numbers = [float(x) for x in re.findall(r"-?\d+\.\d+", cell)]
-            if criterion.key == "success_rate":
-                assert numbers == pytest.approx([100 * mean, 100 * ci[0], 100 * ci[1]], abs=0.05), cell
-            elif ci is None:
-                assert numbers == pytest.approx([mean], abs=0.005), (name, criterion.key, cell)
-            else:
-                assert numbers == pytest.approx([mean, (ci[1] - ci[0]) / 2], abs=0.005), (name, criterion.key, cell)
-            checked += 1
-    assert checked >= 3 * 10
-    with open(tiny_pipeline / "reports/table1.csv") as f:
-        by_metric = {row["metric"]: row for row in csv.DictReader(f)}
-    for name in CONTROLLERS:
-        for criterion in CRITERIA:
-            mean = criteria[name][criterion.key]
-            cell = by_metric[criterion.key][name]
-            assert (cell == "") if mean is None else (float(cell) == pytest.approx(mean, abs=1e-6)), criterion.key
-        assert int(by_metric["sim_error_steps"][name]) == criteria[name]["sim_error_steps"]
 
 
 def test_params_change_shows_in_metrics_diff(tiny_pipeline, tmp_path):
@@ -161,7 +141,7 @@ def test_params_change_shows_in_metrics_diff(tiny_pipeline, tmp_path):
     params["evaluate"]["episodes"] = 3
     (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     repro = dvc(project, "repro").stdout
-    assert "Running stage 'evaluate@baseline'" in repro
+    assert "Running stage 'evaluate@baseline-0'" in repro and "Running stage 'evaluate@quality-1'" in repro
     assert "Running stage 'train@" not in repro  # only the evaluation and what follows re-ran
     diff = dvc(project, "metrics", "diff").stdout
     assert "reports/criteria.json" in diff and "episodes" in diff

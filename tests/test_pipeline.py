@@ -60,10 +60,11 @@ def test_verify_reruns_the_cheap_stages_and_compares_with_dvc_lock(tiny_pipeline
     result = run(project, sys.executable, "pipeline/verify.py")
     out = result.stdout
     assert "verify: every comparable output matches dvc.lock" in out
-    for path in ("data/rollouts/quality.mcap", "data/rollouts/heuristic.mcap", "reports/criteria.json",
-                 "reports/table1.md", "data/geometry/arch.json", "foxglove/layout.json"):
+    for path in ("data/rollouts/quality-seed1.mcap", "data/rollouts/heuristic.mcap", "reports/criteria.json",
+                 "reports/criteria_runs/baseline-seed0.json", "reports/table1.md", "reports/table1_seeds.csv",
+                 "data/geometry/arch.json", "foxglove/layout.json"):
         assert f"{path}: same" in out, path
-    assert "data/rollouts/quality.rrd: not comparable" in out
+    assert "data/rollouts/quality-seed0.rrd: not comparable" in out
     assert "running train@" not in out  # training is never re-run
 
     lock = yaml.safe_load((project / "dvc.lock").read_text())

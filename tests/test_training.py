@@ -1,4 +1,5 @@
-"""The train stages through real DVC on tiny params: outputs, determinism, parallel workers, resume."""
+"""The train stages through real DVC and a local Ray on tiny params (two controllers x two training seeds):
+outputs, determinism, runs side by side, resume, finished runs never redone."""
 
 from __future__ import annotations
 
@@ -20,8 +21,15 @@ from helpers import TINY, dvc, make_project, pipeline_env
 CURVE_HEADER = ["step", "success_rate", "mean_reward", "mean_episode_steps", "mean_contact_force_mN"]
 
 
-def _curve(project: Path, controller: str) -> list[dict[str, str]]:
-    with open(project / f"reports/curves/{controller}.csv") as f:
+RUNS = [(c, s) for c in ("baseline", "quality") for s in TINY["train"]["seeds"]]
+
+
+def _name(controller: str, seed: int) -> str:
+    return f"{controller}-seed{seed}"
+
+
+def _curve(project: Path, run: str) -> list[dict[str, str]]:
+    with open(project / f"reports/curves/{run}.csv") as f:
         return list(csv.DictReader(f))
 
 
@@ -41,8 +49,8 @@ def _bar_segments(log: str, total: int) -> list[tuple[int, int]]:
     return [(first, last) for first, last in segments]
 
 
-def _train_both(project: Path) -> None:
-    dvc(project, "repro", "train@baseline", "train@quality")
+def _train_all(project: Path) -> None:
+    dvc(project, "repro", *(f"train@{c}-{s}" for c, s in RUNS))
 
 
 def test_best_checkpoint_is_the_most_successful_then_the_most_rewarded():
@@ -61,8 +69,9 @@ def test_best_checkpoint_is_the_most_successful_then_the_most_rewarded():
 
 def test_train_stages_write_every_output(tiny_pipeline: Path):
     trained = tiny_pipeline
-    for controller in ("baseline", "quality"):
-        model_dir = trained / "data/models" / controller
+    for controller, seed in RUNS:
+        run = _name(controller, seed)
+        model_dir = trained / "data/models" / run
         assert (model_dir / "best.zip").stat().st_size > 1000
         from guidewire.control.training import load_policy
 
@@ -70,68 +79,86 @@ def test_train_stages_write_every_output(tiny_pipeline: Path):
         assert not any("optimizer" in name for name in policy.state_dict())
         assert policy.predict(np.zeros(8, dtype=np.float32), deterministic=True)[0].shape == (2,)
         assert "params" in (model_dir / "config.yml").read_text()
-        rows = _curve(trained, controller)
+        rows = _curve(trained, run)
         assert list(rows[0]) == CURVE_HEADER
         assert [int(r["step"]) for r in rows] == [200, 400, 600]
         for r in rows:
             assert 0.0 <= float(r["success_rate"]) <= 1.0
             assert 1 <= float(r["mean_episode_steps"]) <= 200
-        metrics = json.loads((trained / f"reports/metrics/train_{controller}.json").read_text())
+        metrics = json.loads((trained / f"reports/metrics/train_{run}.json").read_text())
         assert set(metrics) == {"best_success_rate", "best_step", "final_success_rate"}  # results only
-        timing = json.loads((trained / f"reports/timing/train_{controller}.json").read_text())
+        timing = json.loads((trained / f"reports/timing/train_{run}.json").read_text())
         assert set(timing) == {"wall_time_s", "env_steps_per_s"} and timing["env_steps_per_s"] > 0
         assert metrics["best_step"] in (200, 400, 600)
         assert metrics["best_success_rate"] == max(float(r["success_rate"]) for r in rows)
         best = max(rows, key=lambda r: (float(r["success_rate"]), float(r["mean_reward"])))  # first of equals
         assert metrics["best_step"] == int(best["step"])
     shown = dvc(trained, "metrics", "show").stdout
-    assert "train_baseline.json" in shown and "best_success_rate" in shown
+    assert "train_baseline-seed1.json" in shown and "best_success_rate" in shown
 
 
-def test_both_controllers_trained_in_parallel(tiny_pipeline: Path):
-    """The first stage started the second controller's worker: their runs overlap in time."""
-    trained = tiny_pipeline
-    logs = {c: (trained / "data/train_runs" / c / "worker.log").stat() for c in ("baseline", "quality")}
-    done = {c: (trained / "data/train_runs" / c / "done.json").stat().st_mtime for c in ("baseline", "quality")}
-    started = {c: (trained / "data/train_runs" / c / "key.txt").stat().st_mtime for c in ("baseline", "quality")}
-    assert started["quality"] < done["baseline"], "quality started only after baseline finished"
-    assert all(s.st_size > 0 for s in logs.values())
+def test_runs_trained_side_by_side_on_both_cores(tiny_pipeline: Path):
+    """The first train stage submitted every run to Ray: two ran at once (two CPUs), never more."""
+    spans = []
+    for controller, seed in RUNS:
+        workdir = tiny_pipeline / "data/train_runs" / _name(controller, seed)
+        assert (workdir / "worker.log").stat().st_size > 0
+        spans.append(((workdir / "key.txt").stat().st_mtime, (workdir / "done.json").stat().st_mtime))
+    together = [(i, j) for i, (s1, e1) in enumerate(spans) for j, (s2, e2) in enumerate(spans)
+                if i < j and s1 < e2 and s2 < e1]
+    assert together, f"no two runs overlapped in time: {spans}"
+    at_most = max(sum(start <= t < end for start, end in spans) for t, _ in spans)
+    assert at_most <= 2, f"more runs at once than CPUs: {spans}"
 
 
-def test_same_seed_same_curve(tiny_pipeline: Path, tmp_path: Path):
+def test_same_seed_same_curve_other_seed_other_curve(tiny_pipeline: Path, tmp_path: Path):
     again = make_project(tmp_path, TINY)
-    _train_both(again)
+    _train_all(again)
+    for controller, seed in RUNS:
+        run = _name(controller, seed)
+        assert (again / f"reports/curves/{run}.csv").read_bytes() == \
+            (tiny_pipeline / f"reports/curves/{run}.csv").read_bytes(), run
     for controller in ("baseline", "quality"):
-        assert (again / f"reports/curves/{controller}.csv").read_bytes() == \
-            (tiny_pipeline / f"reports/curves/{controller}.csv").read_bytes()
+        first, second = (tiny_pipeline / f"data/models/{_name(controller, s)}/best.zip" for s in (0, 1))
+        assert first.read_bytes() != second.read_bytes(), f"{controller}: both seeds trained the same policy"
 
 
 def test_interrupted_training_resumes_from_its_checkpoint(tmp_path: Path):
-    longer = {**TINY, "train": {"total_steps": 1000, "eval_freq": 200, "eval_episodes": 3, "parallel": False}}
+    """A run killed mid-way (its Ray worker process, as a stopped machine would) continues from its last
+    checkpoint on the next ``dvc repro``; a finished run is never trained again, even when forced."""
+    longer = {**TINY, "train": {"total_steps": 1000, "eval_freq": 200, "eval_episodes": 3, "parallel": False,
+                                "seeds": [0, 1]}}
     project = make_project(tmp_path, longer)
-    dvc(project, "repro", "geometry")
-    workdir = project / "data/train_runs/baseline"
+    dvc(project, "repro", "train@baseline-1")
+    finished = project / "data/train_runs/baseline-seed1"
+    finished_log, finished_done = (finished / "worker.log").read_bytes(), (finished / "done.json").stat().st_mtime
+
+    workdir = project / "data/train_runs/baseline-seed0"
     stage = subprocess.Popen(
-        [sys.executable, "pipeline/train.py", "--controller", "baseline", "--params", "params.yaml",
-         "--arch", "data/geometry/arch.json", "--model-dir", "data/models/baseline",
-         "--curve", "reports/curves/baseline.csv", "--metrics", "reports/metrics/train_baseline.json"],
-        cwd=project, env=pipeline_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        [sys.executable, "pipeline/train.py", "--controller", "baseline", "--seed", "0", "--params", "params.yaml",
+         "--arch", "data/geometry/arch.json", "--model-dir", "data/models/baseline-seed0",
+         "--curve", "reports/curves/baseline-seed0.csv", "--metrics", "reports/metrics/train_baseline-seed0.json"],
+        cwd=project, env=pipeline_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     state = workdir / "checkpoint/state.json"
-    deadline = time.time() + 300
+    deadline = time.time() + 600
     while time.time() < deadline:
         if state.exists() and json.loads(state.read_text())["step"] >= 400:
             break
         time.sleep(0.2)
     worker_pid = json.loads((workdir / "worker.json").read_text())["pid"]
     os.kill(worker_pid, signal.SIGKILL)  # a killed process, mid-run
-    stage.wait(timeout=60)
+    _, stderr = stage.communicate(timeout=120)
     assert stage.returncode != 0
+    assert "training of baseline-seed0 failed" in stderr and "run the stage again to resume" in stderr
     assert not (workdir / "done.json").exists()
     checkpointed = json.loads(state.read_text())  # read after the kill: the last checkpoint it wrote
     assert 400 <= checkpointed["step"] < 1000
 
-    dvc(project, "repro", "train@baseline")
-    rows = _curve(project, "baseline")
+    repro = dvc(project, "repro", "--force", "train@baseline-0", "train@baseline-1").stdout
+    assert "Running stage 'train@baseline-1'" in repro  # forced: the stage ran, but found its run done
+    assert (finished / "worker.log").read_bytes() == finished_log
+    assert (finished / "done.json").stat().st_mtime == finished_done
+    rows = _curve(project, "baseline-seed0")
     assert [int(r["step"]) for r in rows] == [200, 400, 600, 800, 1000]
     # The rows from before the interruption are kept exactly: the run continued, it did not start over.
     for before, after in zip(checkpointed["rows"], rows):

@@ -287,7 +287,17 @@ class TrainConfig(Section):
     torch_threads: int = Field(ge=1, le=64)
     """torch threads per training process (1: two controllers train at once, one core each)."""
     parallel: bool
-    """The first train stage to run also starts every other controller whose training is out of date."""
+    """The first train stage to run also submits every other run whose training is out of date."""
+    seeds: list[int] = Field(min_length=1)
+    """Training seeds: every controller is trained (and evaluated) once per seed. A run with seed ``s``
+    seeds SAC, its warm-up, its training episodes and its checkpoint-selection episodes from ``s``; the
+    final evaluation episodes come from the top-level ``seed`` and are the same for every run."""
+
+    @model_validator(mode="after")
+    def _distinct_seeds(self) -> TrainConfig:
+        if len(set(self.seeds)) != len(self.seeds) or any(s < 0 for s in self.seeds):
+            raise ValueError(f"seeds must be distinct integers >= 0, got {self.seeds}")
+        return self
 
 
 class EvaluateConfig(Section):
@@ -322,16 +332,25 @@ class Params(Section):
 
     @model_validator(mode="after")
     def _disjoint_seeds(self) -> Params:
-        during = range(self.train.eval_seed_offset, self.train.eval_seed_offset + self.train.eval_episodes)
-        final = range(self.evaluate.seed_offset, self.evaluate.seed_offset + self.evaluate.episodes)
-        if during.start < final.stop and final.start < during.stop:
-            raise ValueError(
-                f"evaluate.seed_offset: final evaluation seeds [{final.start}, {final.stop}) overlap the "
-                f"checkpoint-selection seeds [{during.start}, {during.stop}) of train.eval_seed_offset"
-            )
+        start = self.seed + self.evaluate.seed_offset
+        final = range(start, start + self.evaluate.episodes)
+        for train_seed in self.train.seeds:
+            start = train_seed + self.train.eval_seed_offset
+            during = range(start, start + self.train.eval_episodes)
+            if during.start < final.stop and final.start < during.stop:
+                raise ValueError(
+                    f"evaluate.seed_offset: final evaluation seeds [{final.start}, {final.stop}) overlap the "
+                    f"checkpoint-selection seeds [{during.start}, {during.stop}) of training seed {train_seed}"
+                )
         if not self.controllers:
             raise ValueError("controllers must name at least one controller")
         return self
+
+    def for_training_seed(self, train_seed: int) -> Params:
+        """These params as one training run sees them: ``seed`` replaced by the run's training seed."""
+        if train_seed not in self.train.seeds:
+            raise ConfigError(f"train.seeds: {train_seed} is not a training seed (params: {self.train.seeds})")
+        return self.model_copy(update={"seed": train_seed})
 
     def controller(self, name: str) -> RewardWeights:
         """The reward weights of controller ``name``; ConfigError if params.yaml has no such controller."""

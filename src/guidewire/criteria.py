@@ -191,8 +191,8 @@ def withdrawals(steps: pl.DataFrame, dt_s: float) -> pl.DataFrame:
 
 
 def episode_criteria(rollout: Rollout, steps: pl.DataFrame | None = None, dt_s: float | None = None) -> pl.DataFrame:
-    """One row per episode of the rollout: ``episode``, ``success``, ``steps`` and the per-episode
-    criteria (:data:`EPISODE_KEYS`).
+    """One row per episode of the rollout: ``episode``, ``seed`` (the env seed of its reset, which pairs
+    episodes across logs), ``success``, ``steps`` and the per-episode criteria (:data:`EPISODE_KEYS`).
 
     :param rollout: the rollout.
     :param steps: :func:`step_criteria` of the rollout (computed if not given).
@@ -210,7 +210,7 @@ def episode_criteria(rollout: Rollout, steps: pl.DataFrame | None = None, dt_s: 
     )
     optimal = pl.col("optimal_pathlength_mm")
     return (
-        rollout.episodes.select("episode", "success", "steps", "optimal_pathlength_mm")
+        rollout.episodes.select("episode", "seed", "success", "steps", "optimal_pathlength_mm")
         .join(per_episode, on="episode", how="left")
         .sort("episode")
         .with_columns(
@@ -220,7 +220,7 @@ def episode_criteria(rollout: Rollout, steps: pl.DataFrame | None = None, dt_s: 
             navigation_time_s=pl.col("steps").cast(pl.Float64) * dt,
         )
         .with_columns(path_length_ratio=pl.when(optimal > 0).then(pl.col("tip_path_length_mm") / optimal))
-        .select("episode", "success", "steps", *EPISODE_KEYS)
+        .select("episode", "seed", "success", "steps", *EPISODE_KEYS)
     )
 
 
@@ -288,11 +288,8 @@ def _summary(episodes: pl.DataFrame, steps: pl.DataFrame, dt_s: float) -> dict[s
     return out
 
 
-def compute_criteria(rollout: Rollout) -> dict[str, Any]:
-    """Every criterion of one rollout log, over all episodes and (under ``successful``) the successful ones.
-
-    Top-level values are plain floats (or None where undefined), so ``dvc metrics diff`` shows them; see
-    the module docstring for the definitions and the ``_std``, ``_ci95`` and ``_n`` keys.
+def criteria_and_episodes(rollout: Rollout) -> tuple[dict[str, Any], pl.DataFrame]:
+    """:func:`compute_criteria`'s dict and the per-episode table it averaged (:func:`episode_criteria`).
 
     :raises ConfigError: the rollout has no episodes.
     """
@@ -306,7 +303,18 @@ def compute_criteria(rollout: Rollout) -> dict[str, Any]:
     result["control_dt_s"] = dt
     succeeded_steps = steps.filter(pl.col("episode").is_in(succeeded["episode"].to_list()))
     result["successful"] = _summary(succeeded, succeeded_steps, dt)
-    return result
+    return result, episodes
+
+
+def compute_criteria(rollout: Rollout) -> dict[str, Any]:
+    """Every criterion of one rollout log, over all episodes and (under ``successful``) the successful ones.
+
+    Top-level values are plain floats (or None where undefined), so ``dvc metrics diff`` shows them; see
+    the module docstring for the definitions and the ``_std``, ``_ci95`` and ``_n`` keys.
+
+    :raises ConfigError: the rollout has no episodes.
+    """
+    return criteria_and_episodes(rollout)[0]
 
 
 def criteria_json(named_rollouts: Mapping[str, Rollout]) -> dict[str, dict[str, Any]]:
@@ -350,6 +358,7 @@ __all__ = [
     "WITHDRAWAL_MIN_SPEED_MM_S",
     "compute_criteria",
     "control_dt_s",
+    "criteria_and_episodes",
     "criteria_json",
     "dumps_criteria",
     "episode_criteria",

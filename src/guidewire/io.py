@@ -1,4 +1,4 @@
-"""Output helpers shared by the pipeline stages: outputs appear whole or not at all."""
+"""Output helpers shared by the pipeline stages: run names, and outputs that appear whole or not at all."""
 
 from __future__ import annotations
 
@@ -31,3 +31,9 @@ def staged_outputs(*paths: str | Path) -> Iterator[list[Path]]:
         raise
     for tmp, final in zip(temps, finals):
         os.replace(tmp, final)
+
+
+def run_name(controller: str, train_seed: int) -> str:
+    """The name of one training run (``baseline-seed0``): its work directory under ``data/train_runs``,
+    the stem of its model folder, curve, metrics, logs and criteria files."""
+    return f"{controller}-seed{train_seed}"

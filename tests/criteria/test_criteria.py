@@ -18,9 +18,11 @@ from guidewire.config import ConfigError
 from guidewire.criteria import (
     CRITERIA,
     DEFAULT_CONTROL_DT_S,
+    EPISODE_KEYS,
     FORWARD_MIN_SPEED_MM_S,
     WITHDRAWAL_MIN_SPEED_MM_S,
     compute_criteria,
+    criteria_and_episodes,
     criteria_json,
     dumps_criteria,
     episode_criteria,
@@ -88,6 +90,7 @@ def test_forward_motion_only_for_pushes_of_at_least_5_mm_s(rollout: Rollout) -> 
 def test_episode_values_by_hand(rollout: Rollout) -> None:
     table = episode_criteria(rollout)
     assert table["episode"].to_list() == [0, 1, 2]
+    assert table["seed"].to_list() == [0, 1, 2]  # the env seed of each reset: pairs episodes across logs
     assert table["success"].to_list() == [True, False, True]
     assert table["steps"].to_list() == [9, 3, 1]
     assert table["mean_contact_force_mN"].to_list() == pytest.approx([12.0 / 9, 0.0, 0.5])
@@ -100,6 +103,14 @@ def test_episode_values_by_hand(rollout: Rollout) -> None:
     assert table["std_translation_mm_s"].to_list() == pytest.approx([np.std(v0), 0.0, 0.0])
     assert table["n_withdrawals"].to_list() == [2.0, 0.0, 1.0]
     assert table["navigation_time_s"].to_list() == pytest.approx([0.9, 0.3, 0.1])
+
+
+def test_criteria_and_the_episodes_they_average(rollout: Rollout, criteria: dict) -> None:
+    together, table = criteria_and_episodes(rollout)
+    assert together == criteria and table.equals(episode_criteria(rollout))
+    assert table["success"].mean() == pytest.approx(criteria["success_rate"])
+    for key in EPISODE_KEYS:
+        assert table[key].mean() == pytest.approx(criteria[key]), key
 
 
 # ---------------------------------------------------------------------------------------------- aggregates

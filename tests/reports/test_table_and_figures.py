@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -13,6 +12,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import polars as pl
 import pytest
+import yaml
 
 from helpers import ROOT, pipeline_env
 from guidewire.config import ConfigError
@@ -141,7 +141,7 @@ def test_learning_curves_png_is_deterministic(tmp_path: Path) -> None:
     curve_frame(0.9).write_csv(csv_path)
     first, second = tmp_path / "a.png", tmp_path / "b.png"
     for out in (first, second):
-        plot_learning_curves({"baseline": csv_path, "quality": curve_frame(0.7)}, out)
+        plot_learning_curves({"baseline": {0: csv_path}, "quality": {0: curve_frame(0.7), 1: curve_frame(0.6)}}, out)
     assert first.read_bytes() == second.read_bytes()
     assert mpimg.imread(first).shape[2] in (3, 4)
 
@@ -150,7 +150,7 @@ def test_learning_curve_without_success_column_is_an_error(tmp_path: Path) -> No
     bad = tmp_path / "bad.csv"
     bad.write_text("step,reward\n1,0.0\n")
     with pytest.raises(ConfigError, match="success_rate"):
-        plot_learning_curves({"baseline": bad}, tmp_path / "x.png")
+        plot_learning_curves({"baseline": {0: bad}}, tmp_path / "x.png")
 
 
 def test_episode_choice(rollouts: dict[str, Rollout]) -> None:
@@ -184,39 +184,52 @@ def test_trajectories_png_is_deterministic(rollouts: dict[str, Rollout], arch: A
 
 
 # ---------------------------------------------------------------------------------------------- stages
-def test_criteria_stage(logs: dict[str, Path], tmp_path: Path) -> None:
-    outs = [tmp_path / "reports" / name for name in ("criteria.json", "table1.md", "table1.csv")]
-    args = ["pipeline/criteria.py", *(f"--log={n}={p}" for n, p in logs.items()),
-            "--metrics", str(outs[0]), "--table-md", str(outs[1]), "--table-csv", str(outs[2])]
-    result = run(*args)
-    assert result.returncode == 0, result.stderr
-    metrics = json.loads(outs[0].read_text())
-    assert list(metrics) == ["baseline", "quality", "heuristic"]
-    assert metrics["baseline"]["episodes"] == 3 and isinstance(metrics["baseline"]["success_rate"], float)
-    first = [p.read_bytes() for p in outs]
-    assert run(*args).returncode == 0 and [p.read_bytes() for p in outs] == first
-
-
-def test_criteria_stage_bad_log_leaves_no_output(logs: dict[str, Path], tmp_path: Path) -> None:
-    metrics = tmp_path / "criteria.json"
-    result = run("pipeline/criteria.py", f"--log=baseline={logs['baseline']}", f"--log=quality={tmp_path}/no.mcap",
-                 "--metrics", str(metrics), "--table-md", str(tmp_path / "t.md"),
-                 "--table-csv", str(tmp_path / "t.csv"))
-    assert result.returncode == 2 and "no.mcap: file not found" in result.stderr
-    assert not metrics.exists() and list(tmp_path.iterdir()) == []
-    bad = run("pipeline/criteria.py", "--log", "baseline", "--metrics", "m", "--table-md", "t", "--table-csv", "c")
-    assert bad.returncode == 2 and "NAME=PATH" in bad.stderr
+def test_across_seed_columns_show_the_interval_over_seeds(criteria: dict) -> None:
+    """A trained controller's across-seed block (``guidewire.reports.seeds``) beside a single run; the
+    criteria stage itself is tested in ``test_seeds.py``."""
+    def block(force: float, ci: list[float]) -> dict:
+        return {"seeds": [0, 1, 2], "episodes_per_run": 3, "success_rate": 2 / 3, "success_rate_ci95": [0.5, 0.8],
+                "success_rate_seeds": [0.5, 0.7, 0.8], "mean_contact_force_mN": force,
+                "mean_contact_force_mN_ci95": ci, "mean_contact_force_mN_seeds": [ci[0], force, ci[1]],
+                "sim_error_steps": 1, "sim_error_episodes": 1,
+                "successful": {"episodes_seeds": [2, 3, 1], "mean_contact_force_mN": force,
+                               "mean_contact_force_mN_ci95": ci, "mean_contact_force_mN_seeds": [ci[0], force, ci[1]]}}
+    comparison = {"candidate": "quality", "reference": "baseline", "mean_contact_force_mN_rel": -0.26,
+                  "mean_contact_force_mN_rel_ci95": [-0.3, -0.2]}
+    columns = {"baseline": block(1.83, [1.7, 2.0]), "quality": block(1.36, [1.21, 1.5]),
+               "heuristic": criteria["heuristic"]}
+    text = table1_markdown(columns, comparison=comparison)
+    table = text.split("\n\n")[1]  # Tab. 1 (Tab. 1b repeats the labels)
+    rows = {line.split(" | ")[0].strip("| "): line for line in table.splitlines() if line.startswith("| ")}
+    assert rows["Mean contact force [mN]"].startswith("| Mean contact force [mN] | 6.81 | 4.83 | 1.83 [1.70, 2.00] "
+                                                      "| 1.36 [1.21, 1.50] | ")
+    assert "| -26% [-30, -20] | -29% |" in rows["Mean contact force [mN]"] and " ± " in rows["Mean contact force [mN]"]
+    assert "| 66.7% [50.0, 80.0] |" in rows["Success rate"]
+    assert rows["Training seeds"] == "| Training seeds | 1 | 1 | 3 | 3 | – | – | – |"
+    assert rows["Episodes"] == "| Episodes | 1000 | 1000 | 3 | 3 | 3 | – | – |"
+    assert "quality: 3 seeds x 3 episodes, 2 / 3 / 1 successful" in text and "3 training seeds (0, 1, 2)" in text
+    by_metric = {r["metric"]: r for r in csv.DictReader(io.StringIO(table1_csv(columns, comparison=comparison)))}
+    force = by_metric["mean_contact_force_mN"]
+    assert (force["quality"], force["quality_ci95_lo"], force["quality_ci95_hi"]) == ("1.36", "1.21", "1.5")
+    assert (force["change"], force["change_ci95_lo"], force["change_ci95_hi"]) == ("-0.26", "-0.3", "-0.2")
+    assert by_metric["seeds"]["quality"] == "3" and by_metric["episodes"]["quality_successful"] == "2.0"
 
 
 def test_figures_stage(logs: dict[str, Path], arch: Arch, tmp_path: Path) -> None:
+    """On the project's own params: a curve and a metrics file per controller and training seed."""
     arch_json = tmp_path / "arch.json"
     arch_json.write_text(arch.to_json())
-    curve = tmp_path / "baseline.csv"
-    curve_frame(0.9).write_csv(curve)
+    curves, metrics = tmp_path / "curves", tmp_path / "metrics"
+    curves.mkdir()
+    metrics.mkdir()
+    for controller in ("baseline", "quality"):
+        for seed in yaml.safe_load((ROOT / "params.yaml").read_text())["train"]["seeds"]:
+            curve_frame(0.9 - 0.1 * seed).write_csv(curves / f"{controller}-seed{seed}.csv")
+            (metrics / f"train_{controller}-seed{seed}.json").write_text('{"best_step": 50000}')
     lc, traj = tmp_path / "figures" / "learning_curves.png", tmp_path / "figures" / "trajectories.png"
     comparison = tmp_path / "comparison.rrd"
-    result = run("pipeline/figures.py", "--arch", str(arch_json), "--curve", f"baseline={curve}",
-                 "--curve", f"quality={curve}", "--log", f"baseline={logs['baseline']}",
+    result = run("pipeline/figures.py", "--arch", str(arch_json), "--curves", str(curves),
+                 "--train-metrics", str(metrics), "--log", f"baseline={logs['baseline']}",
                  "--log", f"quality={logs['quality']}", "--learning-curves", str(lc), "--trajectories", str(traj),
                  "--comparison", str(comparison), "--params", str(ROOT / "params.yaml"))
     assert result.returncode == 0, result.stderr
@@ -234,11 +247,11 @@ def test_learning_curves_mark_the_checkpoint_the_run_kept(tmp_path: Path) -> Non
                           "mean_reward": [0.9, 0.80, 0.95, 0.97, 0.97]})
     metrics = tmp_path / "train_quality.json"
     metrics.write_text('{"best_success_rate": 1.0, "best_step": 40}')
-    marks = plot_learning_curves({"quality": curve, "baseline": curve}, tmp_path / "lc.png",
-                                 {"quality": read_best_step(metrics)})
-    assert marks == {"quality": (40, 100.0)}
+    marks = plot_learning_curves({"quality": {0: curve}, "baseline": {0: curve}}, tmp_path / "lc.png",
+                                 {"quality": {0: read_best_step(metrics)}})
+    assert marks == {"quality": {0: (40, 100.0)}, "baseline": {}}
     with pytest.raises(ConfigError, match="best_step 45 is not a step"):
-        plot_learning_curves({"quality": curve}, tmp_path / "lc2.png", {"quality": 45})
+        plot_learning_curves({"quality": {0: curve}}, tmp_path / "lc2.png", {"quality": {0: 45}})
     metrics.write_text('{"best_step": "40"}')
     with pytest.raises(ConfigError, match="best_step missing or not an integer"):
         read_best_step(metrics)

@@ -1,16 +1,19 @@
-"""Training runs as background worker processes, so that ``dvc repro`` trains controllers side by side.
+"""Training runs as tasks of Ray, so that ``dvc repro`` trains several controllers and seeds side by side
+here and on a cluster.
 
-DVC runs stages one after another. With ``train.parallel: true`` the first ``train@<controller>`` stage
-to run starts a worker process for *every* controller whose training is out of date (one core each,
-``torch_threads: 1``), then waits for its own; the next ``train@...`` stage finds its worker already
-running (or finished) and only waits and exports. Each stage keeps its own outputs and its own params
-dependency: a controller counts as out of date when the run key stored beside its exported model
-differs from the key of the current params, arch and code.
+DVC runs stages one after another; there is one ``train@<controller>-<seed>`` stage per run. With
+``train.parallel: true`` the first train stage to run submits *every* run whose training is out of date
+(not done and not exported) as one Ray task each (``num_cpus = train.torch_threads``), so that Ray queues
+them onto the free cores, then waits for all of them and exports its own; the later train stages find
+their runs done and only export. Each stage keeps its own outputs and params dependency: a run counts as
+out of date when the run key stored beside its exported model differs from the key of the current
+params, arch and code (:func:`run_key`).
 
-Workers write into ``<runs_root>/<controller>/`` (see :mod:`guidewire.control.training`); their output
-goes to ``worker.log`` there, never to the stage's terminal, so DVC does not wait on them. A worker
-that died (Ctrl-C, kill, a stopped machine) is restarted by the next stage run and resumes from its
-last checkpoint.
+Where the tasks run: with ``RAY_ADDRESS`` set, on that Ray cluster; otherwise on a local Ray instance
+that the stage starts with this machine's cores and that stops with it. The tasks read and write the
+run directories by absolute path, so a cluster needs the repository (with its run directories) at the
+same path on every node (README: Cluster). A run's result does not depend on where or in which order it
+ran; an interrupted run resumes from its last checkpoint (see :mod:`guidewire.control.worker`).
 """
 
 from __future__ import annotations
@@ -19,45 +22,52 @@ import hashlib
 import json
 import os
 import shutil
-import subprocess
-import sys
-import time
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from guidewire.config import ConfigError, Params, to_plain
+from guidewire.io import run_name
 
 KEY_SECTIONS = ("seed", "sim", "env", "sac", "train")
 """params sections a training run depends on, besides its own controller's weights."""
-CODE_DIRS = ("control", "env", "sim", "geometry")
-"""Source folders whose code a training run depends on."""
+NOT_KEY = {"train": ("seeds", "parallel")}
+"""Keys of those sections that say which runs exist and where they run, not what one run computes."""
+TRAINING_CODE = ("__init__.py", "config.py", "rewards.py", "control/__init__.py", "control/training.py",
+                 "control/evaluation.py", "env", "sim", "geometry")
+"""The package files and folders a training run's result depends on. The code that schedules runs
+(this module, the worker, the engine) is left out: where and in which order a run ran does not change it."""
 POLL_S = 2.0
-"""How often a waiting stage reads the worker's progress [s]."""
-WORKER_MODULE = "guidewire.control.worker"
+"""How often a waiting stage reads the runs' progress [s]."""
+RAY_NAMESPACE = "guidewire"
+LOCAL_OBJECT_STORE_BYTES = 128 * 1024**2
 
 
 def code_digest() -> str:
     """sha256 over the training-relevant source files of the installed package."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    files = [root / "__init__.py", root / "config.py", root / "rewards.py"]
-    for folder in CODE_DIRS:
-        files += sorted((root / folder).rglob("*.py"))
+    files: list[Path] = []
+    for name in TRAINING_CODE:
+        path = root / name
+        files += sorted(path.rglob("*.py")) if path.is_dir() else [path]
     for path in files:
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
 
 
-def run_key(params: Params, controller: str, arch_path: Path) -> str:
-    """The identity of a training run: relevant params, the controller's weights, the arch, the code."""
-    plain = to_plain(params)
+def run_key(params: Params, controller: str, train_seed: int, arch_path: Path) -> str:
+    """The identity of a training run: relevant params with the run's seed, its weights, the arch, the code."""
+    plain = to_plain(params.for_training_seed(train_seed))
+    sections = {k: plain[k] for k in KEY_SECTIONS}
+    for section, keys in NOT_KEY.items():
+        sections[section] = {k: v for k, v in sections[section].items() if k not in keys}
     content = {
         "controller": controller,
         "weights": plain["controllers"][controller],
-        "sections": {k: plain[k] for k in KEY_SECTIONS},
+        "sections": sections,
         "arch_sha256": hashlib.sha256(Path(arch_path).read_bytes()).hexdigest(),
         "code_sha256": code_digest(),
     }
@@ -71,77 +81,119 @@ def _read_json(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _alive(pid: int) -> bool:
-    """True when ``pid`` is a running training worker (not a recycled pid of something else)."""
-    try:
-        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return False
-    return WORKER_MODULE.encode() in cmdline
+def connect_engine() -> None:
+    """Connect to the Ray cluster at ``RAY_ADDRESS``, or start a local Ray instance with this machine's cores."""
+    import ray
+
+    if ray.is_initialized():
+        return
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    common = {"namespace": RAY_NAMESPACE, "log_to_driver": False, "configure_logging": False}
+    if os.environ.get("RAY_ADDRESS"):
+        ray.init(address=os.environ["RAY_ADDRESS"], **common)
+    else:
+        # Runs exchange only small dicts through Ray: a small object store fits any /dev/shm.
+        ray.init(num_cpus=len(os.sched_getaffinity(0)), object_store_memory=LOCAL_OBJECT_STORE_BYTES,
+                 include_dashboard=False, **common)
+
+
+def _train_task(spec: dict[str, Any]) -> dict[str, Any]:
+    """The Ray task of one run: imports guidewire first (its numerics settings precede torch's import)."""
+    from guidewire.control.worker import train_in_workdir
+
+    return train_in_workdir(**spec)
 
 
 class RunManager:
-    """Starts, finds and waits for the training workers of one pipeline.
+    """Finds, submits and waits for the training runs of one pipeline.
 
-    :param runs_root: folder of the per-controller work directories (not a DVC output).
-    :param params_path: the params file the workers read.
-    :param arch_path: the arch file the workers read.
+    :param runs_root: folder of the per-run work directories (not a DVC output).
+    :param params_path: the params file the runs read.
+    :param arch_path: the arch file the runs read.
     """
 
     def __init__(self, runs_root: Path, params_path: Path, arch_path: Path, params: Params) -> None:
-        self.root, self.params_path, self.arch_path, self.params = Path(runs_root), params_path, arch_path, params
+        self.root, self.params = Path(runs_root).resolve(), params
+        self.params_path, self.arch_path = Path(params_path).resolve(), Path(arch_path).resolve()
 
-    def workdir(self, controller: str) -> Path:
-        return self.root / controller
+    def runs(self) -> list[tuple[str, int]]:
+        """Every (controller, training seed) of the params, controllers first."""
+        return [(c, s) for c in self.params.controllers for s in self.params.train.seeds]
 
-    def key(self, controller: str) -> str:
-        return run_key(self.params, controller, self.arch_path)
+    def workdir(self, controller: str, seed: int) -> Path:
+        return self.root / run_name(controller, seed)
 
-    def is_done(self, controller: str) -> bool:
-        done = _read_json(self.workdir(controller) / "done.json")
-        return done is not None and done.get("key") == self.key(controller)
+    def key(self, controller: str, seed: int) -> str:
+        return run_key(self.params, controller, seed, self.arch_path)
 
-    def running_pid(self, controller: str) -> int | None:
-        worker = _read_json(self.workdir(controller) / "worker.json")
-        if worker and worker.get("key") == self.key(controller) and _alive(int(worker["pid"])):
-            return int(worker["pid"])
-        return None
+    def is_done(self, controller: str, seed: int) -> bool:
+        done = _read_json(self.workdir(controller, seed) / "done.json")
+        return done is not None and done.get("key") == self.key(controller, seed)
 
-    def ensure_started(self, controller: str) -> None:
-        """Start the controller's worker unless its run is done or already running."""
-        if self.is_done(controller) or self.running_pid(controller) is not None:
+    def out_of_date(self, models_root: Path) -> list[tuple[str, int]]:
+        """The runs that are neither done nor exported under ``models_root`` with the current key."""
+        return [(c, s) for c, s in self.runs() if not self.is_done(c, s)
+                and exported_key(Path(models_root) / run_name(c, s)) != self.key(c, s)]
+
+    def train(self, wanted: list[tuple[str, int]]) -> None:
+        """Train every run of ``wanted`` that is not done, as Ray tasks; return when all are done.
+
+        RuntimeError naming the run and its log if one fails (the others are still waited for).
+        """
+        todo = [run for run in dict.fromkeys(wanted) if not self.is_done(*run)]
+        if not todo:
             return
-        workdir = self.workdir(controller)
-        workdir.mkdir(parents=True, exist_ok=True)
-        (workdir / "failed.json").unlink(missing_ok=True)
-        cmd = [sys.executable, "-m", WORKER_MODULE, "--controller", controller, "--params", str(self.params_path),
-               "--arch", str(self.arch_path), "--workdir", str(workdir), "--key", self.key(controller)]
-        with open(workdir / "worker.log", "ab") as log:
-            process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
-        (workdir / "worker.json").write_text(json.dumps({"pid": process.pid, "key": self.key(controller)}))
+        import ray
 
-    def wait(self, controller: str) -> dict[str, Any]:
-        """Show the worker's progress until it is done; ConfigError-free RuntimeError if it fails."""
-        workdir = self.workdir(controller)
-        total = self.params.train.total_steps
-        with tqdm(total=total, desc=f"train {controller}", unit="step", dynamic_ncols=True) as bar:
-            while True:
-                if self.is_done(controller):
-                    bar.update(total - bar.n)
-                    return json.loads((workdir / "done.json").read_text())
-                failed = _read_json(workdir / "failed.json")
-                if failed is not None:
-                    raise RuntimeError(f"training of {controller} failed: {failed.get('error')} "
-                                       f"(see {workdir / 'worker.log'})")
-                if self.running_pid(controller) is None and not self.is_done(controller):
-                    raise RuntimeError(f"training worker of {controller} stopped without finishing "
-                                       f"(see {workdir / 'worker.log'}); run the stage again to resume")
-                progress = _read_json(workdir / "progress.json") or {}
-                bar.update(max(int(progress.get("step", 0)) - bar.n, 0))
-                if progress.get("last_success_rate") is not None:
-                    bar.set_postfix(success=f"{progress['last_success_rate']:.2f}",
-                                    sps=f"{progress.get('steps_per_s', 0):.0f}")
-                time.sleep(POLL_S)
+        connect_engine()
+        task = ray.remote(max_calls=1, max_retries=0)(_train_task)
+        threads = self.params.train.torch_threads
+        pending = {task.options(num_cpus=threads, name=f"train {run_name(*run)}").remote(self._spec(*run)): run
+                   for run in todo}
+        failures = self._wait(pending)
+        if failures:
+            raise RuntimeError("; ".join(failures))
+
+    def _spec(self, controller: str, seed: int) -> dict[str, Any]:
+        return {"params_path": str(self.params_path), "controller": controller, "seed": seed,
+                "arch_path": str(self.arch_path), "workdir": str(self.workdir(controller, seed)),
+                "key": self.key(controller, seed)}
+
+    def _wait(self, pending: dict[Any, tuple[str, int]]) -> list[str]:
+        """Show the runs' summed progress until every task has ended; the failures, one line each."""
+        import ray
+
+        runs = list(pending.values())
+        total = self.params.train.total_steps * len(runs)
+        failures: list[str] = []
+        names = ", ".join(run_name(*run) for run in runs)
+        with tqdm(total=total, desc=f"train {len(runs)} run(s)", unit="step", dynamic_ncols=True) as bar:
+            tqdm.write(f"training {names} on Ray ({int(ray.cluster_resources().get('CPU', 0))} CPUs)")
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
+                for ref in ready:
+                    run = pending.pop(ref)
+                    try:
+                        ray.get(ref)
+                        tqdm.write(f"{run_name(*run)}: done")
+                    except Exception as exc:  # noqa: BLE001 - any task error is reported with its log
+                        failures.append(f"training of {run_name(*run)} failed: {_failure(self.workdir(*run), exc)}")
+                steps = sum(self._steps(*run) for run in runs)
+                bar.update(max(steps - bar.n, 0))
+                bar.set_postfix(running_or_queued=len(pending))
+        return failures
+
+    def _steps(self, controller: str, seed: int) -> int:
+        if self.is_done(controller, seed):
+            return self.params.train.total_steps
+        progress = _read_json(self.workdir(controller, seed) / "progress.json") or {}
+        return int(progress.get("step", 0))
+
+
+def _failure(workdir: Path, exc: Exception) -> str:
+    failed = _read_json(workdir / "failed.json")
+    reason = failed["error"] if failed else f"{type(exc).__name__}: {str(exc).splitlines()[0]}"
+    return f"{reason} (see {workdir / 'worker.log'}); run the stage again to resume"
 
 
 def exported_key(model_dir: Path) -> str | None:

@@ -1,8 +1,10 @@
-"""Learning curves (``reports/curves/<controller>.csv``): one row per periodic evaluation during training."""
+"""Learning curves (``reports/curves/<run>.csv``, a run being one controller and training seed): one row per
+periodic evaluation during training."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import polars as pl
@@ -36,6 +38,36 @@ def read_curve(source: str | Path | pl.DataFrame) -> pl.DataFrame:
     return frame.sort("step")
 
 
+def across_seeds(curves: Mapping[str, pl.DataFrame], column: str = "success_rate") -> pl.DataFrame:
+    """Per step the mean, min and max of ``column`` over several runs' curves (one per training seed).
+
+    :param curves: ``{label: curve}`` (:func:`read_curve` frames); the labels name the runs in errors.
+    :returns: columns ``step``, ``mean``, ``min``, ``max``, sorted by step.
+    :raises ConfigError: no curves, or their step grids differ (runs of one params share ``train.eval_freq``,
+        so they evaluate at the same steps; otherwise the mean at a step would leave out runs not evaluated there).
+    """
+    if not curves:
+        raise ConfigError("no learning curves to aggregate")
+    (first, reference), *others = ((label, frame["step"].sort().to_list()) for label, frame in curves.items())
+    for label, steps in others:
+        if steps != reference:
+            raise ConfigError(f"the learning curves of {first} and {label} have different steps "
+                              f"({_first_difference(reference, steps)}); runs of the same params "
+                              "should evaluate at the same steps (train.eval_freq)")
+    values = pl.concat([frame.select(pl.col("step").cast(pl.Int64), pl.col(column).cast(pl.Float64))
+                        for frame in curves.values()])
+    return (values.group_by("step", maintain_order=True)
+            .agg(mean=pl.col(column).mean(), min=pl.col(column).min(), max=pl.col(column).max())
+            .sort("step"))
+
+
+def _first_difference(a: list[int], b: list[int]) -> str:
+    for i, (x, y) in enumerate(zip(a, b)):
+        if x != y:
+            return f"evaluation {i + 1} at step {x:,} vs {y:,}"
+    return f"{len(a)} vs {len(b)} evaluations"
+
+
 def first_held(success: list[float], steps: list[int], threshold: float = 0.95, hold: int = 2) -> int | None:
     """The first step from which the success rate stays >= ``threshold`` for ``hold`` evaluations in a row
     (None if it never does): when a learning curve first reached a level and kept it."""
@@ -46,7 +78,7 @@ def first_held(success: list[float], steps: list[int], threshold: float = 0.95, 
 
 
 def read_best_step(path: str | Path) -> int:
-    """``best_step`` of a training metrics file (``reports/metrics/train_<controller>.json``): the step of
+    """``best_step`` of a training metrics file (``reports/metrics/train_<run>.json``): the step of
     the checkpoint the run kept.
 
     :raises ConfigError: the file is missing, not JSON, or has no integer ``best_step``.
@@ -63,4 +95,4 @@ def read_best_step(path: str | Path) -> int:
     return step
 
 
-__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "first_held", "read_best_step", "read_curve"]
+__all__ = ["CURVE_COLUMNS", "REQUIRED_COLUMNS", "across_seeds", "first_held", "read_best_step", "read_curve"]

@@ -15,15 +15,16 @@ import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 import shapely  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
+from matplotlib.patches import Circle, Patch  # noqa: E402
 from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 from shapely.geometry import Polygon  # noqa: E402
 
 from guidewire.config import ConfigError  # noqa: E402
 from guidewire.geometry import Arch  # noqa: E402
 from guidewire.recording.schema import Rollout  # noqa: E402
-from guidewire.reports.curves import read_curve  # noqa: E402
+from guidewire.reports.curves import across_seeds, read_curve  # noqa: E402
 
 WALL_COLOUR = "#222222"
 LUMEN_COLOUR = "#f4efe6"
@@ -110,44 +111,44 @@ def _controller_colour(index: int) -> str:
     return CONTROLLER_COLOURS[index % len(CONTROLLER_COLOURS)]
 
 
-def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: str | Path,
-                         best_steps: Mapping[str, int] | None = None) -> dict[str, tuple[int, float]]:
-    """Fig. 2: success rate over training steps for each controller, and the mean contact force below it
-    when every curve has ``mean_contact_force_mN``. The checkpoint each training run kept is marked.
+CurveSource = str | Path | pl.DataFrame
+"""A learning curve: CSV path or frame (:func:`guidewire.reports.curves.read_curve`)."""
+SEED_LINE_ALPHA = 0.35
+"""Each training seed's own curve: thin and faint, so the mean reads first."""
+BAND_ALPHA = 0.18
+"""The across-seed min-max band."""
 
-    :param curves: ``{controller: learning-curve CSV path or frame}`` (:func:`guidewire.reports.curves.read_curve`).
-    :param path: the PNG to write.
-    :param best_steps: ``{controller: step of the kept checkpoint}`` (``best_step`` of the training metrics,
-        what selection actually kept); controllers without one get no mark.
-    :returns: ``{controller: (step, success rate [%])}`` of the marks drawn.
-    :raises ConfigError: a best step that is not a row of its curve.
+
+def learning_curves_figure(curves: Mapping[str, Mapping[int, CurveSource]],
+                           best_steps: Mapping[str, Mapping[int, int]] | None = None,
+                           ) -> tuple[Figure, dict[str, dict[int, tuple[int, float]]]]:
+    """Fig. 2 as a matplotlib figure; see :func:`plot_learning_curves`.
+
+    :returns: the figure and the marks drawn, ``{controller: {seed: (step, success rate [%])}}``.
     """
-    frames = {name: read_curve(source) for name, source in curves.items()}
-    with_force = bool(frames) and all("mean_contact_force_mN" in f.columns for f in frames.values())
+    runs = {name: {seed: read_curve(source) for seed, source in by_seed.items()} for name, by_seed in curves.items()}
+    frames = [frame for by_seed in runs.values() for frame in by_seed.values()]
+    with_force = bool(frames) and all("mean_contact_force_mN" in f.columns for f in frames)
     fig, axes = plt.subplots(2 if with_force else 1, 1, figsize=(7.0, 6.5 if with_force else 4.2), dpi=120,
                              sharex=True, squeeze=False, layout="constrained")
     success_ax = axes[0, 0]
-    marks: dict[str, tuple[int, float]] = {}
-    for k, (name, frame) in enumerate(frames.items()):
+    marks: dict[str, dict[int, tuple[int, float]]] = {}
+    handles: list[Any] = []
+    for k, (name, by_seed) in enumerate(runs.items()):
         colour = _controller_colour(k)
-        steps, success = frame["step"].to_numpy(), 100.0 * frame["success_rate"].to_numpy()
-        success_ax.plot(steps, success, color=colour, lw=1.6, marker="o", ms=3, label=name)
-        if best_steps and name in best_steps:
-            rows = np.flatnonzero(steps == best_steps[name])
-            if len(rows) == 0:
-                raise ConfigError(f"{name}: best_step {best_steps[name]} is not a step of its learning curve")
-            best = int(rows[0])
-            marks[name] = (int(steps[best]), float(success[best]))
-            success_ax.scatter(steps[best], success[best], s=90, marker="*", color=colour, zorder=5,
-                               edgecolor="black", linewidth=0.5,
-                               label=f"{name} best: {success[best]:.1f}% at step {steps[best]:,}")
+        handles.append(_draw_across_seeds(success_ax, name, by_seed, "success_rate", 100.0, colour))
+        marks[name] = _mark_kept(success_ax, name, by_seed, (best_steps or {}).get(name, {}), colour)
+        if marks[name]:
+            handles.append(Line2D([], [], ls="", marker="*", markersize=10, color=colour, markeredgecolor="black",
+                                  markeredgewidth=0.5, label=_kept_label(name, marks[name])))
         if with_force:
-            axes[1, 0].plot(steps, frame["mean_contact_force_mN"].to_numpy(), color=colour, lw=1.4, marker="o",
-                            ms=3, label=name)
+            _draw_across_seeds(axes[1, 0], name, by_seed, "mean_contact_force_mN", 1.0, colour)
+    seeds = _seed_count_text(runs)
     success_ax.set_ylabel("success rate [%]")
     success_ax.set_ylim(-2, 102)
     success_ax.set_title("Success rate during training (deterministic evaluation episodes)")
-    success_ax.legend(loc="lower right", fontsize=8)
+    spread = _spread_legend(seeds) if seeds != "1" else []  # one seed: no band, no mean
+    success_ax.legend(handles=handles + spread, loc="lower right", fontsize=7.5)
     if with_force:
         axes[1, 0].set_ylabel("mean contact force [mN]")
         axes[1, 0].set_ylim(bottom=0)
@@ -156,9 +157,79 @@ def plot_learning_curves(curves: Mapping[str, str | Path | pl.DataFrame], path: 
     for ax in axes[:, 0]:
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
+    return fig, marks
+
+
+def plot_learning_curves(curves: Mapping[str, Mapping[int, CurveSource]], path: str | Path,
+                         best_steps: Mapping[str, Mapping[int, int]] | None = None,
+                         ) -> dict[str, dict[int, tuple[int, float]]]:
+    """Fig. 2: success rate over training steps for each controller across its training seeds, and the mean
+    contact force below it when every curve has ``mean_contact_force_mN``.
+
+    Per controller: the across-seed mean (bold), the min-max range over the seeds (band), each seed's own
+    curve (thin), and on it the checkpoint that run kept (star).
+
+    :param curves: ``{controller: {training seed: learning curve}}``.
+    :param path: the PNG to write.
+    :param best_steps: ``{controller: {training seed: step of the kept checkpoint}}`` (``best_step`` of the
+        training metrics, what selection actually kept); runs without one get no mark.
+    :returns: ``{controller: {seed: (step, success rate [%])}}`` of the marks drawn.
+    :raises ConfigError: a curve without ``step`` / ``success_rate``, seeds of one controller evaluated at
+        different steps, or a best step that is not a row of its curve.
+    """
+    fig, marks = learning_curves_figure(curves, best_steps)
     fig.savefig(path, metadata=PNG_METADATA)
     plt.close(fig)
     return marks
+
+
+def _draw_across_seeds(ax: Axes, name: str, by_seed: Mapping[int, pl.DataFrame], column: str, scale: float,
+                       colour: str) -> Line2D:
+    """Each seed's curve thin, the min-max band and the bold mean of ``column`` x ``scale``; returns the mean."""
+    spread = across_seeds({f"{name} seed {seed}": frame for seed, frame in by_seed.items()}, column)
+    for frame in by_seed.values():
+        ax.plot(frame["step"].to_numpy(), scale * frame[column].to_numpy(), color=colour, lw=0.7,
+                alpha=SEED_LINE_ALPHA, zorder=2)
+    steps = spread["step"].to_numpy()
+    ax.fill_between(steps, scale * spread["min"].to_numpy(), scale * spread["max"].to_numpy(), color=colour,
+                    alpha=BAND_ALPHA, lw=0, zorder=1)
+    (mean,) = ax.plot(steps, scale * spread["mean"].to_numpy(), color=colour, lw=1.6, marker="o", ms=3, zorder=3,
+                      label=f"{name}: mean of {len(by_seed)} seeds" if len(by_seed) > 1 else name)
+    return mean
+
+
+def _mark_kept(ax: Axes, name: str, by_seed: Mapping[int, pl.DataFrame], best_steps: Mapping[int, int],
+               colour: str) -> dict[int, tuple[int, float]]:
+    """A star on each seed's curve at the step of the checkpoint that run kept: ``{seed: (step, success [%])}``."""
+    marks: dict[int, tuple[int, float]] = {}
+    for seed, frame in by_seed.items():
+        if seed not in best_steps:
+            continue
+        rows = frame.filter(pl.col("step") == best_steps[seed])
+        if rows.is_empty():
+            raise ConfigError(f"{name} seed {seed}: best_step {best_steps[seed]} is not a step of its learning curve")
+        marks[seed] = (int(rows["step"][0]), 100.0 * float(rows["success_rate"][0]))
+        ax.scatter(*marks[seed], s=60, marker="*", color=colour, edgecolor="black", linewidth=0.5, zorder=5,
+                   gid=f"kept {name} seed {seed}")
+    return marks
+
+
+def _kept_label(name: str, marks: Mapping[int, tuple[int, float]]) -> str:
+    seeds = ", ".join(str(seed) for seed in marks)
+    kept = ", ".join(f"{success:.0f}% @ {step / 1000:g}k" for step, success in marks.values())
+    return f"{name} kept (seed{'s' if len(marks) > 1 else ''} {seeds}): {kept}"
+
+
+def _seed_count_text(runs: Mapping[str, Mapping[int, pl.DataFrame]]) -> str:
+    counts = sorted({len(by_seed) for by_seed in runs.values()})
+    return "/".join(str(n) for n in counts)
+
+
+def _spread_legend(seeds: str) -> list[Any]:
+    """What the band and the thin lines are; with a few seeds a 95% interval would say little."""
+    return [Patch(facecolor="0.5", alpha=BAND_ALPHA + 0.1, label=f"band: min-max over the {seeds} seeds "
+                  "(too few for a 95% interval)"),
+            Line2D([], [], color="0.4", lw=0.7, alpha=SEED_LINE_ALPHA + 0.2, label="thin: each training seed")]
 
 
 def _target(rollout: Rollout, episode: int) -> tuple[float, float]:

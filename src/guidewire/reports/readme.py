@@ -4,10 +4,12 @@ The README marks each generated block with ``<!-- generated:NAME -->`` ... ``<!-
 :func:`fill_readme` replaces every block's body with :func:`sections`' text of that name, and the test
 suite fails when the committed README differs from what the committed artifacts give.
 
-Blocks: ``arch`` (the default arch's size), ``training`` (per controller: kept checkpoint, wall time),
-``table1`` (``reports/table1.md``), ``headline`` (success and the quality-vs-baseline changes),
-``time_to_success`` (the committed outputs of ``benchmarks/time_to_success.py`` in
-``benchmarks/results/time_to_success/``).
+Blocks: ``arch`` (the default arch's size), ``training`` (per training run ``<controller>-seed<s>``: kept
+checkpoint, wall time, from ``reports/metrics/train_<run>.json``, ``reports/timing/train_<run>.json`` and
+``reports/curves/<run>.csv``), ``table1`` (``reports/table1.md``), ``headline`` (``reports/criteria.json``:
+success and forces as across-seed means with their intervals and per-seed values, and the paired
+quality-vs-baseline changes), ``claims`` (``reports/claims.md``), ``time_to_success`` (the committed outputs
+of ``benchmarks/time_to_success.py`` in ``benchmarks/results/time_to_success/``).
 """
 
 from __future__ import annotations
@@ -65,21 +67,70 @@ def _forward(c: Mapping[str, Any]) -> str:
     """Forward motion as the paper defines it (all pushes), with our robust variants beside it."""
     if "forward_motion_all_pushes" not in c:
         return f"{c['forward_motion']:.2f}"
-    return (f"{c['forward_motion_all_pushes']:.2f} (all pushes; median {c['forward_motion_median']:.2f}, "
+    return (f"{_value(c, 'forward_motion_all_pushes')} (all pushes; median {c['forward_motion_median']:.2f}, "
             f"pushes >= 5 mm/s {c['forward_motion']:.2f})")
+
+
+def _value(c: Mapping[str, Any], key: str, percent: bool = False) -> str:
+    """A value with its across-seed interval when it has one: ``1.36 [1.21, 1.50]``."""
+    fmt = (lambda x: f"{100 * x:.1f}") if percent else (lambda x: f"{x:.2f}")
+    value, interval = c.get(key), c.get(f"{key}_ci95")
+    if value is None:
+        return "–"
+    text = fmt(value) + ("%" if percent else "")
+    return text if interval is None or f"{key}_seeds" not in c else f"{text} [{fmt(interval[0])}, {fmt(interval[1])}]"
+
+
+def _per_seed(c: Mapping[str, Any], key: str, percent: bool = False) -> str:
+    values = c.get(f"{key}_seeds") or []
+    return ", ".join("–" if v is None else (f"{100 * v:.1f}%" if percent else f"{v:.2f}") for v in values)
+
+
+def _controller_line(name: str, c: Mapping[str, Any]) -> str:
+    if "seeds" not in c:  # one run
+        lo, hi = c["success_rate_ci95"]
+        return (f"- {name}: success {_pct(c['success_rate'])} [{100 * lo:.1f}, {100 * hi:.1f}] over "
+                f"{c['episodes']} episodes; mean / max contact force {c['mean_contact_force_mN']:.2f} / "
+                f"{c['max_contact_force_mN']:.2f} mN; forward motion {_forward(c)}")
+    seeds = ", ".join(map(str, c["seeds"]))
+    return (f"- {name} ({len(c['seeds'])} training seeds x {c['episodes_per_run']} episodes; mean over seeds "
+            f"[95% bootstrap interval], per seed {seeds}): success {_value(c, 'success_rate', True)} "
+            f"({_per_seed(c, 'success_rate', True)}); mean contact force {_value(c, 'mean_contact_force_mN')} mN "
+            f"({_per_seed(c, 'mean_contact_force_mN')}); max contact force {_value(c, 'max_contact_force_mN')} mN "
+            f"({_per_seed(c, 'max_contact_force_mN')}); forward motion {_forward(c)}")
+
+
+def _relative(comparison: Mapping[str, Any], key: str, paper: str) -> str:
+    """``-26% [-30, -20] (per seed -25%, -30%, -21%; paper -29%)``: a paired relative change across seeds."""
+    value, interval = comparison.get(f"{key}_rel"), comparison.get(f"{key}_rel_ci95")
+    if value is None:
+        return f"– (paper {paper})"
+    text = f"{100 * value:+.0f}%"
+    if interval is not None:
+        text += f" [{100 * interval[0]:+.0f}, {100 * interval[1]:+.0f}]"
+    per_seed = ", ".join("–" if v is None else f"{100 * v:+.0f}%" for v in comparison.get(f"{key}_rel_seeds") or [])
+    return f"{text} (per seed {per_seed}; paper {paper})"
+
+
+def _comparison_line(comparison: Mapping[str, Any], blocks: Mapping[str, Mapping[str, Any]]) -> str:
+    q, r = blocks[comparison["candidate"]], blocks[comparison["reference"]]
+    return (f"- {comparison['candidate']} vs {comparison['reference']}, paired over training seeds "
+            f"{', '.join(map(str, comparison['seeds']))} (mean of candidate_s / reference_s - 1 [95% bootstrap "
+            f"interval]): mean contact force {_relative(comparison, 'mean_contact_force_mN', '-29%')}, max contact "
+            f"force {_relative(comparison, 'max_contact_force_mN', '-43%')}, withdrawals {q['n_withdrawals']:.2f} vs "
+            f"{r['n_withdrawals']:.2f}, navigation time {q['navigation_time_s']:.2f} vs {r['navigation_time_s']:.2f} s")
 
 
 def headline_section(criteria: Mapping[str, Mapping[str, Any]], reference: str = "baseline",
                      candidate: str = "quality") -> str:
-    """Bullets: success with intervals, and the candidate's changes against the reference."""
-    lines = []
-    for name, c in criteria.items():
-        lo, hi = c["success_rate_ci95"]
-        lines.append(f"- {name}: success {_pct(c['success_rate'])} [{100 * lo:.1f}, {100 * hi:.1f}] over "
-                     f"{c['episodes']} episodes; mean / max contact force {c['mean_contact_force_mN']:.2f} / "
-                     f"{c['max_contact_force_mN']:.2f} mN; forward motion {_forward(c)}")
-    if reference in criteria and candidate in criteria:
-        r, q = criteria[reference], criteria[candidate]
+    """Bullets: success and forces with their intervals (across seeds: with the per-seed values), and the
+    candidate's changes against the reference (across seeds: the paired comparison block)."""
+    blocks = {k: v for k, v in criteria.items() if "reference" not in v}
+    comparisons = [v for v in criteria.values() if "reference" in v]
+    lines = [_controller_line(name, c) for name, c in blocks.items()]
+    lines += [_comparison_line(c, blocks) for c in comparisons]
+    if not comparisons and reference in blocks and candidate in blocks:
+        r, q = blocks[reference], blocks[candidate]
         lines.append(f"- {candidate} vs {reference}: mean contact force "
                      f"{_change(q['mean_contact_force_mN'], r['mean_contact_force_mN'])} (paper -29%), max contact "
                      f"force {_change(q['max_contact_force_mN'], r['max_contact_force_mN'])} (paper -43%), "
@@ -110,20 +161,27 @@ def benchmark_section(results: list[Mapping[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def sections(reports: Path, arch: Arch, controllers: list[str], benchmarks: Path | None = None) -> dict[str, str]:
-    """Every generated block's text from the artifacts under ``reports`` (the ``reports/`` folder)."""
-    metrics = {c: _read_json(reports / f"metrics/train_{c}.json") for c in controllers}
-    timing = {c: _read_json(reports / f"timing/train_{c}.json") for c in controllers
-              if (reports / f"timing/train_{c}.json").is_file()}
-    curves = {c: read_curve(reports / f"curves/{c}.csv").to_dict(as_series=False) for c in controllers}
-    table = reports / "table1.md"
-    if not table.is_file():
-        raise ConfigError(f"{table}: file not found (run the pipeline first)")
+def _read_text(path: Path) -> str:
+    if not path.is_file():
+        raise ConfigError(f"{path}: file not found (run the pipeline first)")
+    return path.read_text().rstrip("\n") + "\n"
+
+
+def sections(reports: Path, arch: Arch, runs: list[str], benchmarks: Path | None = None) -> dict[str, str]:
+    """Every generated block's text from the artifacts under ``reports`` (the ``reports/`` folder).
+
+    :param runs: the training runs, ``<controller>-seed<s>`` (:func:`guidewire.reports.seeds.run_name`).
+    """
+    metrics = {r: _read_json(reports / f"metrics/train_{r}.json") for r in runs}
+    timing = {r: _read_json(reports / f"timing/train_{r}.json") for r in runs
+              if (reports / f"timing/train_{r}.json").is_file()}
+    curves = {r: read_curve(reports / f"curves/{r}.csv").to_dict(as_series=False) for r in runs}
     return {
         "arch": arch_section(arch),
         "training": training_section(metrics, timing, curves),
-        "table1": table.read_text().rstrip("\n") + "\n",
+        "table1": _read_text(reports / "table1.md"),
         "headline": headline_section(_read_json(reports / "criteria.json")),
+        "claims": _read_text(reports / "claims.md"),
     } | ({"time_to_success": benchmark_section([_read_json(p) for p in sorted(benchmarks.glob("*.json"))])}
          if benchmarks is not None and benchmarks.is_dir() else {})
 

@@ -1,8 +1,13 @@
 """The paper's Tab. 1 beside ours: Markdown for reading, CSV for tools; the same input gives the same text.
 
-Input is :func:`guidewire.criteria.criteria_json`'s dict (``{controller: criteria}``). Every controller
-present gets a column; ``baseline`` and ``quality`` are the paper's two and are compared with its values,
-any other (a ``heuristic``, a human) is an extra column without a paper value.
+Input is ``{controller: block}``: a block is either one run's criteria
+(:func:`guidewire.criteria.compute_criteria`, shown as mean ± half-width of its 95% confidence interval
+over episodes) or a trained controller's across-seed block (:func:`guidewire.reports.seeds.controller_block`,
+shown as the mean over seeds with its 95% bootstrap interval over seeds, ``1.36 [1.21, 1.50]``). Every
+controller present gets a column; ``baseline`` and ``quality`` are the paper's two and are compared with
+its values, any other (a ``heuristic``, a human) is an extra column without a paper value. The change of
+quality against baseline is the paired across-seed relative change of ``comparison`` (the
+``quality_vs_baseline`` block) when given, else the relative change of the two columns' values.
 
 Forward motion has three rows: the plain mean over all pushes (the paper's definition, beside the paper's
 values), the mean over pushes of at least 5 mm/s and the median over all pushes (our robust variants,
@@ -57,13 +62,16 @@ def _number(criterion: Criterion, x: float | None) -> str:
 
 
 def _cell(criterion: Criterion, criteria: Mapping[str, Any]) -> str:
-    """Ours: ``mean ± CI half-width``; the success rate with its Wilson interval ``p% [lo, hi]``."""
+    """Across seeds: ``mean [lo, hi]``; one run: ``mean ± CI half-width``; the success rate in percent, one
+    run's with its Wilson interval ``p% [lo, hi]``."""
     mean = criteria.get(criterion.key)
     ci = criteria.get(f"{criterion.key}_ci95")
     if mean is None or ci is None:
         return _number(criterion, mean)
     if criterion.key == "success_rate":
         return f"{100 * mean:.1f}% [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+    if f"{criterion.key}_seeds" in criteria:
+        return f"{mean:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]"
     return f"{mean:.2f} ± {(ci[1] - ci[0]) / 2:.2f}"
 
 
@@ -75,10 +83,21 @@ def _paper(criterion: Criterion) -> tuple[float | None, float | None]:
     return PAPER_TABLE1.get(criterion.key, (None, None))
 
 
-def _our_change(criterion: Criterion, criteria: Mapping[str, Mapping[str, Any]]) -> float | None:
+def _our_change(criterion: Criterion, criteria: Mapping[str, Mapping[str, Any]],
+                comparison: Mapping[str, Any] | None = None) -> tuple[float | None, list[float] | None]:
+    """Quality against baseline: the paired relative change and its interval, or the columns' change."""
+    if comparison is not None:
+        return comparison.get(f"{criterion.key}_rel"), comparison.get(f"{criterion.key}_rel_ci95")
     if BASELINE not in criteria or QUALITY not in criteria:
-        return None
-    return relative_change(criteria[QUALITY].get(criterion.key), criteria[BASELINE].get(criterion.key))
+        return None, None
+    return relative_change(criteria[QUALITY].get(criterion.key), criteria[BASELINE].get(criterion.key)), None
+
+
+def _change_cell(change: tuple[float | None, list[float] | None]) -> str:
+    value, interval = change
+    if value is None or interval is None:
+        return _percent(value)
+    return f"{_percent(value)} [{100 * interval[0]:+.0f}, {100 * interval[1]:+.0f}]"
 
 
 def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
@@ -93,31 +112,79 @@ def _sim_errors(criteria: Mapping[str, Any]) -> str:
     return f"{criteria['sim_error_steps']} / {criteria['sim_error_episodes']}"
 
 
+def _is_across_seeds(block: Mapping[str, Any]) -> bool:
+    return "seeds" in block and "episodes_per_run" in block
+
+
+def _episodes(block: Mapping[str, Any]) -> int:
+    """Evaluation episodes of one run (of each run, across seeds)."""
+    return block["episodes_per_run"] if _is_across_seeds(block) else block["episodes"]
+
+
 def _episode_counts(criteria: Mapping[str, Mapping[str, Any]]) -> str:
-    return "; ".join(f"{name}: {c['episodes']} episodes, {c['successful']['episodes']} successful"
-                     for name, c in criteria.items())
+    parts = []
+    for name, c in criteria.items():
+        if _is_across_seeds(c):
+            successful = " / ".join(str(n) for n in c["successful"]["episodes_seeds"])
+            parts.append(f"{name}: {len(c['seeds'])} seeds x {c['episodes_per_run']} episodes, {successful} successful")
+        else:
+            parts.append(f"{name}: {c['episodes']} episodes, {c['successful']['episodes']} successful")
+    return "; ".join(parts)
+
+
+def _seeds_caption(criteria: Mapping[str, Mapping[str, Any]], comparison: Mapping[str, Any] | None) -> str:
+    """How our numbers are made: across seeds for trained controllers, over episodes for single runs."""
+    across = [n for n, c in criteria.items() if _is_across_seeds(c)]
+    single = [n for n in criteria if n not in across]
+    text = ""
+    if across:
+        seeds = criteria[across[0]]["seeds"]
+        text += (f" Trained controllers ({', '.join(across)}): mean over {len(seeds)} training seeds "
+                 f"({', '.join(map(str, seeds))}) of the per-run values, each run over "
+                 f"{criteria[across[0]]['episodes_per_run']} evaluation episodes (the same episodes for every run), "
+                 "in brackets the 95% percentile bootstrap interval over seeds (coarse with few seeds: about the "
+                 "range of the per-seed values, which are in `reports/table1_seeds.csv`).")
+        if comparison is not None:
+            text += (" Change (ours): the paired relative change, mean over seeds of (quality_s / baseline_s - 1), "
+                     "with its interval.")
+    if single:
+        text += (f" {'Single runs' if across else 'Ours'} ({', '.join(single)}): mean ± half-width of the 95% "
+                 "confidence interval of the mean (normal approximation); success rate with its 95% Wilson interval.")
+    return text
 
 
 def _sources_text(sources: Mapping[str, str] | None) -> str:
     if not sources:
         return ""
-    return " Ours computed from the rollout logs " + ", ".join(f"`{p}` ({n})" for n, p in sources.items()) + "."
+    return " Ours computed from " + ", ".join(f"`{p}` ({n})" for n, p in sources.items()) + "."
+
+
+def _header_rows(criteria: Mapping[str, Mapping[str, Any]], paper: bool) -> list[list[str]]:
+    """The ``Episodes`` row (per run) and, when a column is across seeds, the ``Training seeds`` row."""
+    names = list(criteria)
+    tail = [MISSING, MISSING] if paper else []
+    rows = [["Episodes"] + ([str(PAPER_EPISODES)] * 2 if paper else []) + [str(_episodes(criteria[n])) for n in names]
+            + tail]
+    if any(_is_across_seeds(c) for c in criteria.values()):
+        rows.append(["Training seeds"] + (["1", "1"] if paper else [])
+                    + [str(len(c["seeds"])) if _is_across_seeds(c) else MISSING for c in criteria.values()] + tail)
+    return rows
 
 
 def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[str, str] | None = None,
-                    paper: bool = True) -> str:
+                    paper: bool = True, comparison: Mapping[str, Any] | None = None) -> str:
     """Tab. 1 as Markdown: a caption, the all-episode table and the same criteria over successful episodes.
 
-    :param criteria: ``{controller: compute_criteria(...)}``, in column order.
-    :param sources: ``{controller: log path}`` named in the caption.
+    :param criteria: ``{controller: block}`` (one run's criteria or an across-seed block), in column order.
+    :param sources: ``{controller: input}`` named in the caption.
     :param paper: with the paper's columns and the relative changes (off for ``python -m guidewire score``).
+    :param comparison: the ``quality_vs_baseline`` block, for the paired change with its interval.
     """
     names = list(criteria)
     header = ["Metric"] + (["Paper baseline", "Paper quality"] if paper else []) + names
     if paper:
         header += ["Change quality vs baseline (ours)", "Change (paper)"]
-    rows = [["Episodes"] + ([str(PAPER_EPISODES)] * 2 if paper else [])
-            + [str(criteria[n]["episodes"]) for n in names] + ([MISSING, MISSING] if paper else [])]
+    rows = _header_rows(criteria, paper)
     for criterion in CRITERIA:
         row = [criterion.label]
         paper_base, paper_quality = _paper(criterion)
@@ -125,7 +192,8 @@ def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[
             row += [_number(criterion, paper_base), _number(criterion, paper_quality)]
         row += [_cell(criterion, criteria[n]) for n in names]
         if paper:
-            row += [_percent(_our_change(criterion, criteria)), _percent(relative_change(paper_quality, paper_base))]
+            row += [_change_cell(_our_change(criterion, criteria, comparison)),
+                    _percent(relative_change(paper_quality, paper_base))]
         rows.append(row)
     rows.append([SIM_ERRORS_LABEL] + ([MISSING, MISSING] if paper else []) + [_sim_errors(criteria[n]) for n in names]
                 + ([MISSING, MISSING] if paper else []))
@@ -134,13 +202,12 @@ def table1_markdown(criteria: Mapping[str, Mapping[str, Any]], sources: Mapping[
     if paper:
         caption += (f" Paper values from {PAPER}, over {PAPER_EPISODES} episodes per controller; the comparison "
                     f"uses our all-episode figures. Change = (quality - baseline) / baseline.")
-    caption += (" Ours: mean ± half-width of the 95% confidence interval of the mean (normal approximation); "
-                "success rate with its 95% Wilson interval. Withdrawal distance, forward motion and centerline "
-                "distance are averaged over all their values, the others per episode and then over episodes "
-                "(definitions: `guidewire.criteria`). Forward motion over all pushes is the paper's definition; "
-                "the 5 mm/s cut and the median are robust variants of ours. Contact forces are over the steps "
-                "with a force: a step with a simulation error has none and is counted in the last row."
-                + _sources_text(sources))
+    caption += (_seeds_caption(criteria, comparison)
+                + " Withdrawal distance, forward motion and centerline distance are averaged over all their values, "
+                "the others per episode and then over episodes (definitions: `guidewire.criteria`). Forward motion "
+                "over all pushes is the paper's definition; the 5 mm/s cut and the median are robust variants of "
+                "ours. Contact forces are over the steps with a force: a step with a simulation error has none and "
+                "is counted in the last row (across seeds: the total over the runs)." + _sources_text(sources))
     successful = [[criterion.label] + [_cell(criterion, criteria[n]["successful"]) for n in names]
                   for criterion in CRITERIA if criterion.key != "success_rate"]
     successful.append([SIM_ERRORS_LABEL] + [_sim_errors(criteria[n]["successful"]) for n in names])
@@ -158,38 +225,58 @@ def _csv_number(x: float | None) -> str:
 
 def csv_columns(names: list[str]) -> list[str]:
     """Columns of ``table1.csv``: fixed ones, then four per controller in the given order."""
-    columns = ["metric", "label", "paper_baseline", "paper_quality", "paper_change", "change"]
+    columns = ["metric", "label", "paper_baseline", "paper_quality", "paper_change", "change", "change_ci95_lo",
+               "change_ci95_hi"]
     for name in names:
         columns += [name, f"{name}_ci95_lo", f"{name}_ci95_hi", f"{name}_successful"]
     return columns
 
 
-def table1_csv(criteria: Mapping[str, Mapping[str, Any]]) -> str:
-    """Tab. 1 as CSV: one row per metric (``episodes`` first, the simulation-error counts last),
-    :func:`csv_columns`; changes as fractions."""
+def _successful_episodes(block: Mapping[str, Any]) -> int | str:
+    """Successful episodes of one run (across seeds: the mean per run)."""
+    if _is_across_seeds(block):
+        counts = block["successful"]["episodes_seeds"]
+        return _csv_number(sum(counts) / len(counts))
+    return block["successful"]["episodes"]
+
+
+def _count_rows(criteria: Mapping[str, Mapping[str, Any]]) -> list[list[Any]]:
+    """The ``episodes`` row (per run) and the ``seeds`` row (training seeds of across-seed columns)."""
+    names = list(criteria)
+    episodes = ["episodes", "Episodes", PAPER_EPISODES, PAPER_EPISODES, "", "", "", ""]
+    seeds = ["seeds", "Training seeds", 1, 1, "", "", "", ""]
+    for n in names:
+        episodes += [_episodes(criteria[n]), "", "", _successful_episodes(criteria[n])]
+        seeds += [len(criteria[n]["seeds"]) if _is_across_seeds(criteria[n]) else "", "", "", ""]
+    return [episodes] + ([seeds] if any(_is_across_seeds(c) for c in criteria.values()) else [])
+
+
+def table1_csv(criteria: Mapping[str, Mapping[str, Any]], comparison: Mapping[str, Any] | None = None) -> str:
+    """Tab. 1 as CSV: one row per metric (``episodes`` and, across seeds, ``seeds`` first, the
+    simulation-error counts last), :func:`csv_columns`; changes as fractions."""
     names = list(criteria)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(csv_columns(names))
-    episodes = ["episodes", "Episodes", PAPER_EPISODES, PAPER_EPISODES, "", ""]
-    for n in names:
-        episodes += [criteria[n]["episodes"], "", "", criteria[n]["successful"]["episodes"]]
-    writer.writerow(episodes)
+    writer.writerows(_count_rows(criteria))
     for criterion in CRITERIA:
         paper_base, paper_quality = _paper(criterion)
+        change, change_ci = _our_change(criterion, criteria, comparison)
+        change_ci = change_ci or [None, None]
         row = [criterion.key, criterion.label, _csv_number(paper_base), _csv_number(paper_quality),
-               _csv_number(relative_change(paper_quality, paper_base)), _csv_number(_our_change(criterion, criteria))]
+               _csv_number(relative_change(paper_quality, paper_base)), _csv_number(change),
+               _csv_number(change_ci[0]), _csv_number(change_ci[1])]
         for n in names:
             ci = criteria[n].get(f"{criterion.key}_ci95") or [None, None]
             row += [_csv_number(criteria[n].get(criterion.key)), _csv_number(ci[0]), _csv_number(ci[1]),
                     _csv_number(criteria[n]["successful"].get(criterion.key))]
         writer.writerow(row)
     for key in COUNT_KEYS:
-        row = [key, key.replace("_", " ").capitalize(), "", "", "", ""]
+        row = [key, key.replace("_", " ").capitalize(), "", "", "", "", "", ""]
         for n in names:
             row += [criteria[n].get(key, ""), "", "", criteria[n]["successful"].get(key, "")]
         writer.writerow(row)
     return out.getvalue()
 
 
-__all__ = ["PAPER_TABLE1", "csv_columns", "relative_change", "table1_csv", "table1_markdown"]
+__all__ = ["MISSING", "PAPER_TABLE1", "csv_columns", "relative_change", "table1_csv", "table1_markdown"]
