@@ -173,3 +173,36 @@ def test_interrupted_training_resumes_from_its_checkpoint(tmp_path: Path):
     assert resumed_start == checkpointed["step"] and resumed_end == 1000
     assert resumed_end - resumed_start < 1000 - fresh_start
     assert json.loads(state.read_text())["step"] == 1000
+
+
+def test_a_run_goes_to_the_ray_cluster_at_ray_address(tmp_path: Path):
+    """With RAY_ADDRESS the stage submits to that cluster (here a head started with ``ray start``, as the
+    README's cluster recipe does) instead of starting its own instance; the run trains there."""
+    project = make_project(tmp_path / "project", {**TINY, "train": {**TINY["train"], "parallel": False}})
+    dvc(project, "repro", "geometry")
+    ray = str(Path(sys.executable).parent / "ray")
+    port = _free_port()
+    env = {**pipeline_env(), "RAY_USAGE_STATS_ENABLED": "0"}
+    subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=1", "--include-dashboard=false"],
+                   check=True, env=env, capture_output=True)
+    try:
+        result = subprocess.run(
+            [sys.executable, "pipeline/train.py", "--controller", "quality", "--seed", "1", "--params", "params.yaml",
+             "--arch", "data/geometry/arch.json", "--model-dir", "data/models/quality-seed1",
+             "--curve", "reports/curves/quality-seed1.csv", "--metrics", "reports/metrics/train_quality-seed1.json"],
+            cwd=project, env={**env, "RAY_ADDRESS": f"127.0.0.1:{port}"}, capture_output=True, text=True)
+        output = result.stdout + result.stderr
+        assert result.returncode == 0, output
+        assert "on Ray (1 CPUs)" in output  # the cluster's one CPU, not this machine's two
+        assert "Started a local Ray instance" not in output
+        assert (project / "data/models/quality-seed1/best.zip").exists()
+    finally:
+        subprocess.run([ray, "stop", "--force"], env=env, capture_output=True)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]

@@ -64,6 +64,7 @@ def _watch(args: argparse.Namespace) -> None:
 
     from guidewire.control.evaluate import HEURISTIC, EvaluationSetup
     from guidewire.geometry import build_arch
+    from guidewire.io import run_name
     from guidewire.recording import rollout_episodes
     from guidewire.recording.rerun_io import EpisodeLogger, RerunRolloutWriter, live_stream
 
@@ -72,7 +73,8 @@ def _watch(args: argparse.Namespace) -> None:
     if args.controller == HEURISTIC and args.model:
         raise ConfigError("--model: the heuristic controller has no model")
     params = load_params(args.params)
-    model = None if args.controller == HEURISTIC else args.model or f"data/models/{args.controller}/best.zip"
+    default_model = f"data/models/{run_name(args.controller, args.train_seed)}/best.zip"
+    model = None if args.controller == HEURISTIC else args.model or default_model
     with tempfile.TemporaryDirectory(prefix="guidewire_watch_") as tmp:
         arch_path = args.arch
         if arch_path is None:  # the arch of the params, as the geometry stage builds it
@@ -118,7 +120,8 @@ def main(argv: list[str] | None = None) -> None:
     s.set_defaults(run=_score)
     w = sub.add_parser("watch", help="a controller's episodes in the rerun viewer (live) or in an .rrd")
     w.add_argument("--controller", default="heuristic", help="heuristic, or a key of controllers: in the params")
-    w.add_argument("--model", help="the controller's model (default data/models/<controller>/best.zip)")
+    w.add_argument("--model", help="the controller's model (default data/models/<controller>-seed<S>/best.zip)")
+    w.add_argument("--train-seed", type=int, default=0, help="S: which training seed's model (default 0)")
     w.add_argument("--params", default="params.yaml")
     w.add_argument("--arch", help="arch.json (default: built from the params)")
     w.add_argument("--episodes", type=int, default=5)
