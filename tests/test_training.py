@@ -178,6 +178,7 @@ def test_interrupted_training_resumes_from_its_checkpoint(tmp_path: Path):
 def test_a_run_goes_to_the_ray_cluster_at_ray_address(tmp_path: Path):
     """With RAY_ADDRESS the stage submits to that cluster (here a head started with ``ray start``, as the
     README's cluster recipe does) instead of starting its own instance; the run trains there."""
+    (tmp_path / "project").mkdir()
     project = make_project(tmp_path / "project", {**TINY, "train": {**TINY["train"], "parallel": False}})
     dvc(project, "repro", "geometry")
     ray = str(Path(sys.executable).parent / "ray")
