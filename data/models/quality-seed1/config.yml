@@ -1,7 +1,7 @@
-controller: baseline
-run_key: 054c126415977fe6
+controller: quality
+run_key: ea831a70744d5885
 params:
-  seed: 0
+  seed: 1
   geometry:
     spacing_mm: 0.25
     wall_segment_mm: 2.0
@@ -114,6 +114,10 @@ params:
     eval_seed_offset: 1000000
     torch_threads: 1
     parallel: true
+    seeds:
+    - 0
+    - 1
+    - 2
   evaluate:
     episodes: 1000
     seed_offset: 2000000

@@ -1,5 +1,5 @@
-controller: quality
-run_key: 522f3a8a4685d626
+controller: baseline
+run_key: 7f6fb726363e8d74
 params:
   seed: 0
   geometry:
@@ -114,6 +114,10 @@ params:
     eval_seed_offset: 1000000
     torch_threads: 1
     parallel: true
+    seeds:
+    - 0
+    - 1
+    - 2
   evaluate:
     episodes: 1000
     seed_offset: 2000000
