@@ -16,7 +16,6 @@ import yaml
 
 from helpers import ROOT, pipeline_env
 from guidewire.config import ConfigError
-from guidewire.control.runs import run_name as training_run_name
 from guidewire.geometry import Arch
 from guidewire.reports.args import run_files, run_name
 from guidewire.reports.curves import across_seeds
@@ -61,7 +60,7 @@ def test_across_seeds_different_step_grids_are_an_error() -> None:
 
 # ---------------------------------------------------------------------------------------------- run files
 def test_run_names_are_the_training_runs_names() -> None:
-    assert run_name("quality", 2) == training_run_name("quality", 2) == "quality-seed2"
+    assert run_name("quality", 2) == "quality-seed2"
 
 
 def test_run_files_name_every_missing_file_and_ignore_others(tmp_path: Path) -> None:

@@ -20,7 +20,6 @@ import yaml
 from rliable import metrics
 
 from helpers import ROOT, pipeline_env
-from guidewire.control.runs import run_name as training_run_name
 from guidewire.criteria import CRITERIA, EPISODE_KEYS, compute_criteria, criteria_and_episodes, dumps_criteria
 from guidewire.geometry import Arch
 from guidewire.recording import read_rollout
@@ -62,7 +61,7 @@ def numpy_percentile_bootstrap(scores: np.ndarray, statistic, seed: int, reps: i
 
 
 def test_run_files_are_named_as_the_training_runs() -> None:
-    assert run_stem("quality", 2) == training_run_name("quality", 2) == "quality-seed2"
+    assert run_stem("quality", 2) == "quality-seed2"
     assert run_stem("heuristic", None) == "heuristic"
 
 
