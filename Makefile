@@ -27,7 +27,7 @@ retrain: setup
 sweep: setup
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro sweeps/reward/dvc.yaml
 
-# The generalisation study (generalisation/): the arch family's training, selection and test sets.
+# The generalisation study (generalisation/): arch sets, reachability proofs, generalist controllers, test arches.
 generalisation: setup
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro generalisation/dvc.yaml
 

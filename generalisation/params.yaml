@@ -18,3 +18,22 @@ sets:                                            # disjoint seed ranges
   training: {first_seed: 0, count: 200}
   selection: {first_seed: 100000, count: 20}     # checkpoint choice
   test: {first_seed: 200000, count: 100}         # never used before the final evaluation
+observation:                                     # the tracking observation (guidewire.family.env)
+  tracking_points: 5                             # the tip and 4 points back along the wire
+  tracking_spacing_mm: 10.0
+  box_low_mm: [-150.0, -15.0]                    # normalisation box around the insertion point: holds
+  box_high_mm: [60.0, 245.0]                     #   every training arch (checked when training starts)
+generalists:                                     # trained on the training arches, chosen on the selection arches
+  controllers: {generalist_baseline: baseline, generalist_quality: quality}   # name: reward of params.yaml
+  train_seed: 0
+  total_steps: 200000
+  eval_freq: 20000
+  eval_episodes: 60                              # 3 per selection arch
+test:                                            # the final evaluation, on the test arches
+  episodes_per_arch: 10                          # 100 arches x 10 = 1000 episodes per controller
+  seed_offset: 3000000
+  rerun_arches: 4
+  fixed_arch_seed: 0                             # the fixed-arch controllers evaluated beside: training seed 0
+reachability:                                    # proof that every branch of every arch can be reached
+  sets: [training, selection, test]
+  max_attempts: 40                               # the plain heuristic, then 39 attempts with random detours

@@ -15,7 +15,10 @@ from pathlib import Path
 from _cli import run_stage
 
 from guidewire.config import load_params
+from guidewire.family.config import load_study
 from guidewire.family.report import readme_section as arch_sets_section
+from guidewire.family.results import readme_section as generalisation_section
+from guidewire.family.results import fixed_arch_section, reachability_section
 from guidewire.geometry import build_arch
 from guidewire.reports.readme import fill_readme, sections
 from guidewire.reports.args import run_name
@@ -33,7 +36,32 @@ def study_sections(reports: Path) -> dict[str, str]:
     arch_sets = reports / "generalisation/arch_sets.json"
     if arch_sets.exists():
         blocks["arch_sets"] = arch_sets_section(json.loads(arch_sets.read_text()))
+    reachability = reports / "generalisation/reachability.json"
+    if reachability.exists():
+        blocks["reachability"] = reachability_section(json.loads(reachability.read_text()))
+    generalisation = reports / "generalisation/criteria.json"
+    if generalisation.exists():
+        blocks["generalisation"] = generalisation_section(json.loads(generalisation.read_text()))
+    fixed = _fixed_arch_runs(reports)
+    if fixed:
+        blocks["generalisation_fixed_arch"] = fixed_arch_section(fixed)
     return blocks
+
+
+def _fixed_arch_runs(reports: Path) -> dict[str, tuple[str, dict]]:
+    """The generalists and the fixed-arch controllers of the same training seed, on the fixed arch."""
+    study = load_study(ROOT / "generalisation/params.yaml")
+    runs = {}
+    for name in study.generalists.controllers:
+        path = reports / "generalisation/fixed_arch" / f"{name}.json"
+        if path.exists():
+            runs[name] = (f"{study.sets.training.count} training arches", json.loads(path.read_text()))
+    for name in dict.fromkeys(study.generalists.controllers.values()):
+        run = run_name(name, study.generalists.train_seed)
+        path = reports / "criteria_runs" / f"{run}.json"
+        if runs and path.exists():
+            runs[run] = ("the fixed arch", json.loads(path.read_text()))
+    return runs
 
 
 def main() -> None:

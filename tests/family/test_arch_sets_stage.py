@@ -29,7 +29,7 @@ def _study(project: Path, **sets) -> None:
 def project(tmp_path_factory) -> Path:
     project = make_project(tmp_path_factory.mktemp("arch_sets"))
     _study(project)
-    dvc(project, "repro", "generalisation/dvc.yaml")
+    dvc(project, "repro", "generalisation/dvc.yaml:arch_sets")
     return project
 
 
@@ -61,7 +61,7 @@ def test_table_and_summary_describe_the_files(project: Path):
 def test_same_params_same_bytes(project: Path):
     table = (project / "reports/generalisation/arch_sets.csv").read_bytes()
     arch = (project / "data/generalisation/arches/test/91.json").read_bytes()
-    dvc(project, "repro", "--force", "generalisation/dvc.yaml")
+    dvc(project, "repro", "--force", "generalisation/dvc.yaml:arch_sets")
     assert (project / "reports/generalisation/arch_sets.csv").read_bytes() == table
     assert (project / "data/generalisation/arches/test/91.json").read_bytes() == arch
 

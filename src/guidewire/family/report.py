@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,14 @@ def rows_csv(rows: list[dict[str, Any]]) -> str:
     lines = [",".join(ROW_COLUMNS)]
     lines += [",".join(str(row[c]).lower() if c == "bovine" else str(row[c]) for c in ROW_COLUMNS) for row in rows]
     return "\n".join(lines) + "\n"
+
+
+def read_arch_rows(path: Path, set_name: str | None = None) -> dict[int, dict[str, Any]]:
+    """Type, variant and size of the arches of ``reports/generalisation/arch_sets.csv`` (of one set), by seed."""
+    with open(path, newline="") as f:
+        rows = [row for row in csv.DictReader(f) if set_name is None or row["set"] == set_name]
+    return {int(r["seed"]): {"arch_type": r["arch_type"], "bovine": r["bovine"] == "true",
+                             "size_mm": float(r["size_mm"])} for r in rows}
 
 
 def sets_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:

@@ -1,0 +1,232 @@
+"""The generalisation study's results from the test logs: criteria per controller, success per arch, by
+arch type and size, a Table-1-style table and a figure. Every number comes from the MCAP logs."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import polars as pl
+
+from guidewire.config import ConfigError
+from guidewire.criteria import compute_criteria, episode_criteria, read_logs
+from guidewire.family.report import read_arch_rows
+from guidewire.geometry import Arch
+from guidewire.recording.schema import Rollout
+
+ARCH_TYPES = ("I", "II", "III")
+SIZE_BINS_MM = (70.0, 80.0)
+"""Outer widths 2R + D [mm] that split the test arches into small, medium and large."""
+UNREACHED_SHOWN = 12
+"""Unreached branches listed in the README per set; the rest are in reports/generalisation/reachability.csv."""
+PER_ARCH_COLUMNS = ("controller", "arch_seed", "arch_type", "bovine", "size_mm", "episodes", "successes",
+                    "success_rate", "mean_contact_force_mN")
+
+
+def arch_logs(folder: Path) -> dict[int, Path]:
+    """``{arch seed: log}`` of one controller's test folder; ConfigError naming an empty or missing folder."""
+    logs = {int(p.stem): p for p in sorted(Path(folder).glob("*.mcap"))}
+    if not logs:
+        raise ConfigError(f"{folder}: no test logs (*.mcap); run the stage evaluate_generalist or evaluate_fixed")
+    return dict(sorted(logs.items()))
+
+
+def combined_rollout(logs: Mapping[int, Path]) -> tuple[Rollout, pl.DataFrame]:
+    """Every arch's log as one rollout (episodes numbered on across the arches) and each episode's arch seed."""
+    steps, episodes, arches = [], [], []
+    offset = 0
+    metadata: dict[str, str] = {}
+    for seed, rollout in read_logs({str(s): p for s, p in logs.items()}).items():
+        n = rollout.episodes.height
+        shift = pl.col("episode") + offset
+        steps.append(rollout.steps.with_columns(shift.cast(rollout.steps.schema["episode"])))
+        episodes.append(rollout.episodes.with_columns(shift.cast(rollout.episodes.schema["episode"])))
+        arches.append(pl.DataFrame({"episode": range(offset, offset + n), "arch_seed": [int(seed)] * n}))
+        metadata = metadata or rollout.metadata
+        offset += n
+    return Rollout(pl.concat(steps), pl.concat(episodes), metadata), pl.concat(arches)
+
+
+def target_vessels(rollout: Rollout, arch_of_episode: pl.DataFrame, arches: Mapping[int, Arch]) -> pl.DataFrame:
+    """``episode``, ``arch_seed`` and the branch (``vessel``) each episode's target lies in."""
+    rows = rollout.episodes.select("episode", "target_x_mm", "target_y_mm").join(arch_of_episode, on="episode")
+    vessels = []
+    for r in rows.iter_rows(named=True):
+        graph = arches[r["arch_seed"]].centerlines
+        edge = int(graph.closest(np.array([r["target_x_mm"], r["target_y_mm"]])).edge[0])
+        vessels.append(graph.edges[edge].vessel)
+    return rows.select("episode", "arch_seed").with_columns(vessel=pl.Series(vessels, dtype=pl.String))
+
+
+def read_reachable(path: Path) -> set[tuple[int, str]]:
+    """(arch seed, branch) pairs whose proof replayed, from ``reports/generalisation/reachability.csv``."""
+    with open(path, newline="") as f:
+        return {(int(r["arch_seed"]), r["vessel"]) for r in csv.DictReader(f) if r["verified"] == "true"}
+
+
+def controller_block(rollout: Rollout, vessels: pl.DataFrame, reachable: set[tuple[int, str]]) -> dict[str, Any]:
+    """The criteria of ``reports/criteria.json`` over every test episode, with ``arches`` and ``episodes``,
+    and the success rate over the episodes whose target branch has a replayed reachability proof."""
+    block = compute_criteria(rollout)
+    block["arches"] = vessels["arch_seed"].n_unique()
+    block["episodes"] = rollout.episodes.height
+    proven = vessels.filter(pl.struct("arch_seed", "vessel").map_elements(
+        lambda r: (r["arch_seed"], r["vessel"]) in reachable, return_dtype=pl.Boolean))["episode"]
+    success = rollout.episodes.filter(pl.col("episode").is_in(proven.to_list()))["success"]
+    block["episodes_proven_reachable"] = success.len()
+    block["success_rate_proven_reachable"] = float(success.mean()) if success.len() else None
+    return block
+
+
+def read_arch_table(path: Path) -> dict[int, dict[str, Any]]:
+    """The test arches' rows of ``reports/generalisation/arch_sets.csv``, by seed."""
+    return read_arch_rows(path, "test")
+
+
+def per_arch_rows(controller: str, rollout: Rollout, arch_of_episode: pl.DataFrame,
+                  arch_table: Mapping[int, Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One row per test arch: its type, variant, size and the controller's success and mean force there."""
+    scores = episode_criteria(rollout).join(arch_of_episode, on="episode")
+    grouped = scores.group_by("arch_seed").agg(
+        pl.len().alias("episodes"), pl.col("success").sum().alias("successes"),
+        pl.col("mean_contact_force_mN").mean().alias("force")).sort("arch_seed")
+    rows = []
+    for r in grouped.iter_rows(named=True):
+        seed = int(r["arch_seed"])
+        if seed not in arch_table:
+            raise ConfigError(f"test arch {seed} is not in the arch table (reports/generalisation/arch_sets.csv)")
+        rows.append({"controller": controller, "arch_seed": seed, **arch_table[seed], "episodes": r["episodes"],
+                     "successes": r["successes"], "success_rate": r["successes"] / r["episodes"],
+                     "mean_contact_force_mN": r["force"]})
+    return rows
+
+
+def size_class(size_mm: float) -> str:
+    small, large = SIZE_BINS_MM
+    return "small" if size_mm < small else "large" if size_mm >= large else "medium"
+
+
+def _label(value: Any) -> str:
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def success_by(rows: list[dict[str, Any]], group: str) -> dict[str, dict[str, float]]:
+    """``{controller: {group value: success rate over its episodes}}``; group ``arch_type``, ``bovine`` or ``size``."""
+    out: dict[str, dict[str, list[int]]] = {}
+    for row in rows:
+        value = size_class(row["size_mm"]) if group == "size" else _label(row[group])
+        counts = out.setdefault(row["controller"], {}).setdefault(value, [0, 0])
+        counts[0] += row["successes"]
+        counts[1] += row["episodes"]
+    return {c: {v: s / n for v, (s, n) in sorted(groups.items())} for c, groups in out.items()}
+
+
+def per_arch_csv(rows: list[dict[str, Any]]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(PER_ARCH_COLUMNS)
+    for row in rows:
+        writer.writerow([f"{row[c]:.6f}" if isinstance(row[c], float) and c != "size_mm" else
+                         str(row[c]).lower() if c == "bovine" else row[c] for c in PER_ARCH_COLUMNS])
+    return out.getvalue()
+
+
+def study_metrics(blocks: Mapping[str, Mapping[str, Any]], rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """``reports/generalisation/criteria.json``: one criteria block per controller, success by type and size."""
+    by_type, by_size, by_bovine = (success_by(rows, g) for g in ("arch_type", "size", "bovine"))
+    return {name: {**block, "success_by_arch_type": by_type[name], "success_by_size": by_size[name],
+                   "success_by_bovine": by_bovine[name],
+                   "arches_fully_solved": sum(r["successes"] == r["episodes"] for r in rows if r["controller"] == name)}
+            for name, block in blocks.items()}
+
+
+def plot_success_by_arch(metrics: Mapping[str, Mapping[str, Any]], rows: list[dict[str, Any]],
+                         path: str | Path) -> None:
+    """Success rate by arch type, by bovine variant and by size class (bars), and per arch against size."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from guidewire.reports.figures import PNG_METADATA
+
+    names = list(metrics)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    panels = [("success_by_arch_type", list(ARCH_TYPES), "arch type", list(ARCH_TYPES)),
+              ("success_by_bovine", ["false", "true"], "variant", ["ordinary", "bovine"])]
+    width = 0.8 / len(names)
+    for ax, (key, values, label, ticks) in zip(axes[:2], panels):
+        for i, name in enumerate(names):
+            groups = metrics[name][key]
+            ax.bar([x + i * width for x in range(len(values))], [groups.get(v, float("nan")) for v in values],
+                   width, label=name)
+        ax.set_xticks([x + width * (len(names) - 1) / 2 for x in range(len(values))], ticks)
+        ax.set_xlabel(label)
+        ax.set_ylabel("success rate on the test arches")
+        ax.set_ylim(0, 1.05)
+    axes[0].legend(fontsize=8, loc="lower left")
+    for i, name in enumerate(names):
+        mine = [r for r in rows if r["controller"] == name]
+        axes[2].scatter([r["size_mm"] for r in mine], [r["success_rate"] + (i - 2) * 0.008 for r in mine], s=10,
+                        label=name, alpha=0.7)
+    axes[2].set_xlabel("arch outer width 2R + D [mm]")
+    axes[2].set_ylabel("success rate per test arch")
+    axes[2].set_ylim(-0.05, 1.05)
+    fig.suptitle("Controllers on 100 test arches never used in training or selection")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata=PNG_METADATA)
+    plt.close(fig)
+
+
+def _percent(value: float | None) -> str:
+    return "–" if value is None or value != value else f"{100 * value:.0f}%"
+
+
+def readme_section(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """The README's table of the test results (``reports/generalisation/criteria.json``)."""
+    lines = ["| controller | success [95% CI] | on proven branches | type I / II / III | bovine | "
+             "small / medium / large | mean / max force [mN] | arches with every episode reached |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, block in metrics.items():
+        lo, hi = block["success_rate_ci95"]
+        types = " / ".join(_percent(block["success_by_arch_type"].get(t)) for t in ARCH_TYPES)
+        sizes = " / ".join(_percent(block["success_by_size"].get(s)) for s in ("small", "medium", "large"))
+        proven = block["success_rate_proven_reachable"]
+        proven_cell = "–" if proven is None else f"{100 * proven:.1f}% of {block['episodes_proven_reachable']}"
+        lines.append(f"| {name} | {100 * block['success_rate']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] | {proven_cell} | "
+                     f"{types} | "
+                     f"{_percent(block['success_by_bovine'].get('true'))} | {sizes} | "
+                     f"{block['mean_contact_force_mN']:.2f} / {block['max_contact_force_mN']:.2f} | "
+                     f"{block['arches_fully_solved']} of {block['arches']} |")
+    return "\n".join(lines) + "\n"
+
+
+def reachability_section(summary: Mapping[str, Mapping[str, Any]]) -> str:
+    """The README's table of the reachability proofs (``reports/generalisation/reachability.json``)."""
+    lines = ["| set | arches | branches reached (proof replayed) | arches with every branch | "
+             "target region covered by the proofs (reached branches) | unreached (arch seed: branch) |",
+             "|---|---|---|---|---|---|"]
+    for name, entry in summary.items():
+        shown = entry["unreached"][:UNREACHED_SHOWN]
+        more = len(entry["unreached"]) - len(shown)
+        unreached = ", ".join(shown) + (f" and {more} more (reachability.csv)" if more else "") or "none"
+        lines.append(f"| {name} | {entry['arches']} | {entry['branches_reached']} of {entry['branches']} | "
+                     f"{entry['arches_all_branches_reached']} | {_percent(entry['mean_covered_fraction'])} | "
+                     f"{unreached} |")
+    return "\n".join(lines) + "\n"
+
+
+def fixed_arch_section(runs: Mapping[str, tuple[str, Mapping[str, Any]]]) -> str:
+    """The README's table of the fixed arch: ``{name: (trained on, criteria_run JSON)}`` in row order."""
+    lines = ["| controller | trained on | success on the fixed arch [95% CI] | mean / max force [mN] | "
+             "navigation time [s] |", "|---|---|---|---|---|"]
+    for name, (trained_on, block) in runs.items():
+        lo, hi = block["success_rate_ci95"]
+        lines.append(f"| {name} | {trained_on} | {100 * block['success_rate']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                     f"{block['mean_contact_force_mN']:.2f} / {block['max_contact_force_mN']:.2f} | "
+                     f"{block['navigation_time_s']:.2f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,135 @@
+"""The env on a set of arches: the arch drawn per reset from the env's RNG (deterministic for a seed), the
+tracking observation's documented contract, the test env that pairs seeds with arches and shows the
+fixed-arch controllers exactly what the single-arch env shows, a test arch kept out of training, and the
+reachability proofs that replay."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from guidewire.config import ConfigError, Params
+from guidewire.env import AorticArchEnv
+from guidewire.family import ArchSets, FamilyConfig
+from guidewire.family.config import load_study
+from guidewire.family.env import ArchSetEnv, ObservationConfig, arches_outside_box, points_along
+from guidewire.family.evaluation import HeldOutArchEnv, episode_seeds
+from guidewire.family.reach import reach_arch, verify
+from guidewire.family.sets import FamilySets
+from guidewire.family.training import check_no_test_arch
+from helpers import ROOT
+
+OBS = ObservationConfig(tracking_points=5, tracking_spacing_mm=10.0, box_low_mm=(-150.0, -15.0),
+                        box_high_mm=(60.0, 245.0))
+SETS = ArchSets.model_validate({"training": {"first_seed": 0, "count": 5}, "selection": {"first_seed": 50, "count": 2},
+                                "test": {"first_seed": 90, "count": 3}})
+
+
+@pytest.fixture(scope="module")
+def family(params: Params) -> FamilySets:
+    return FamilySets(params.geometry, FamilyConfig(), SETS)
+
+
+@pytest.fixture(scope="module")
+def training(family: FamilySets) -> list:
+    return [d.arch for d in family.arches("training")]
+
+
+def test_points_along_walks_back_from_the_last_point():
+    line = np.array([[0.0, 0.0], [0.0, 10.0], [0.0, 25.0]])  # base -> tip, 25 mm long
+    points = points_along(line, 10.0, 4)
+    np.testing.assert_allclose(points, [[0, 25], [0, 15], [0, 5], [0, 0]])  # the last clamps to the base
+
+
+def test_reset_draws_the_arch_from_the_seed(params: Params, training: list):
+    env = ArchSetEnv(params, "quality", training, OBS)
+    drawn = {}
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        drawn[seed] = (info["arch_index"], tuple(env.target), obs.copy())
+    assert len({a for a, _, _ in drawn.values()}) >= 3  # 20 draws from 5 arches visit several
+    other = ArchSetEnv(params, "quality", training, OBS)
+    for seed in (7, 3, 7, 19):  # any order, another instance: the same arch, target and observation
+        obs, info = other.reset(seed=seed)
+        assert info["arch_index"] == drawn[seed][0]
+        assert tuple(other.target) == drawn[seed][1]
+        np.testing.assert_array_equal(obs, drawn[seed][2])
+        assert other.arch is training[info["arch_index"]]
+
+
+def test_cycled_arches_follow_the_seed(params: Params, training: list):
+    env = ArchSetEnv(params, "baseline", training, OBS, cycle_arches=True)
+    assert [env.reset(seed=s)[1]["arch_index"] for s in range(12)] == [s % 5 for s in range(12)]
+
+
+def test_tracking_observation_contract(params: Params, training: list):
+    env = ArchSetEnv(params, "quality", training, OBS)
+    obs, _ = env.reset(seed=4)
+    assert obs.shape == env.observation_space.shape == (16,)
+    action = np.array([0.8, -0.4], dtype=np.float32)
+    tip_before = env.sim.tip_position.copy()
+    for _ in range(8):
+        obs, _, _, _, info = env.step(action)
+    low = env.arch.insertion_point + np.array(OBS.box_low_mm)
+    high = env.arch.insertion_point + np.array(OBS.box_high_mm)
+
+    def mm(values: np.ndarray) -> np.ndarray:
+        return low + (np.asarray(values, dtype=float) + 1.0) / 2.0 * (high - low)
+
+    tracked = mm(obs[:10].reshape(5, 2))
+    np.testing.assert_allclose(tracked[0], info["tip_mm"], atol=1e-3)
+    gaps = np.linalg.norm(np.diff(tracked, axis=0), axis=1)
+    assert np.all(gaps <= OBS.tracking_spacing_mm + 1e-3) and np.all(gaps > 5.0)  # chords of 10 mm arcs
+    assert np.linalg.norm(mm(obs[10:12]) - info["tip_mm"]) > 0.1  # the tip one step ago, not now
+    np.testing.assert_allclose(obs[12:14], action)
+    np.testing.assert_allclose(mm(obs[14:16]), env.target, atol=1e-3)
+    assert np.linalg.norm(info["tip_mm"] - tip_before) > 5.0
+    assert np.all(np.abs(obs) <= 1.0)
+
+
+def test_a_box_that_misses_an_arch_is_found(training: list):
+    assert arches_outside_box(training, OBS) == []
+    small = OBS.model_copy(update={"box_high_mm": (60.0, 150.0)})
+    assert arches_outside_box(training, small) == list(range(5))
+
+
+def test_test_env_pairs_seeds_with_arches_and_shows_the_paper_observation(params: Params, family: FamilySets):
+    study = load_study(ROOT / "generalisation/params.yaml").model_copy(update={"sets": SETS})
+    pairs = episode_seeds(params, study)
+    assert len(pairs) == 3 * study.test.episodes_per_arch and len({s for _, s in pairs}) == len(pairs)
+    arches = [d.arch for d in family.arches("test")]
+    env = HeldOutArchEnv(params, "baseline", arches, study, {s: a for a, s in pairs}, paper_observation=True)
+    for index, seed in pairs[:: study.test.episodes_per_arch]:
+        obs, info = env.reset(seed=seed)
+        assert info["arch_index"] == index
+        single = AorticArchEnv(params=params, controller="baseline", arch=arches[index])
+        expected, _ = single.reset(seed=seed)
+        np.testing.assert_array_equal(obs, expected)
+        step = np.array([1.0, 0.5], dtype=np.float32)
+        np.testing.assert_array_equal(env.step(step)[0], single.step(step)[0])
+    with pytest.raises(ValueError, match="not a test episode seed"):
+        env.reset(seed=1)
+
+
+def test_a_test_arch_never_reaches_training():
+    study = load_study(ROOT / "generalisation/params.yaml")
+    check_no_test_arch([Path("data/generalisation/arches/training/0.json")], study)
+    for leaked in ("data/generalisation/arches/test/200000.json", "elsewhere/200005.json"):
+        with pytest.raises(ConfigError, match="test arch may not reach training"):
+            check_no_test_arch([Path("data/generalisation/arches/training/0.json"), Path(leaked)], study)
+
+
+def test_reachability_proofs_replay(params: Params, family: FamilySets):
+    arch = family.draw(0).arch
+    results = reach_arch(params, arch, seed=0, max_attempts=3)
+    assert [r["vessel"] for r in results] == [region.vessel for region in arch.target_regions]
+    reached = [r for r in results if r["reached"]]
+    assert reached, "the heuristic reaches no branch of training arch 0"
+    for result in reached:
+        assert verify(params, arch, result)
+        assert 0.0 < result["covered_fraction"] <= 1.0
+        assert len(result["actions"]) == result["steps"]
+    forged = {**reached[0], "actions": [[0.0, 0.0]] * len(reached[0]["actions"])}
+    assert not verify(params, arch, forged)

@@ -1,0 +1,69 @@
+"""The study's results from hand-made per-arch logs: episodes numbered on across the arches, success per
+arch, by type, variant and size, and the success on proven branches, all checked against hand counts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from guidewire.config import ConfigError
+from guidewire.family.results import (arch_logs, combined_rollout, controller_block, per_arch_rows, size_class,
+                                      study_metrics, target_vessels)
+from guidewire.geometry import Arch
+from synthetic_logs import Episode, write_log
+
+
+def _episode(success: bool, target: tuple[float, float], seed: int) -> Episode:
+    return Episode(tips=[(0.0, 0.0), (0.0, 3.0), (0.0, 6.0)], translation_mm_s=[30.0, 30.0],
+                   force_uN=[1000.0, 3000.0], success=success, optimal_pathlength_mm=6.0, target=target, seed=seed)
+
+
+@pytest.fixture
+def logs(tmp_path: Path, arch: Arch) -> dict[int, Path]:
+    lsa, rsa = (tuple(float(v) for v in arch.target_at(u)) for u in (0.95, 0.05))  # two target points
+    write_log(tmp_path / "7.mcap", arch, [_episode(True, tuple(lsa), 70), _episode(False, tuple(rsa), 71),
+                                          _episode(True, tuple(rsa), 72)])
+    write_log(tmp_path / "3.mcap", arch, [_episode(False, tuple(lsa), 30), _episode(False, tuple(lsa), 31)])
+    return arch_logs(tmp_path)
+
+
+ARCH_TABLE = {3: {"arch_type": "I", "bovine": False, "size_mm": 65.0},
+              7: {"arch_type": "III", "bovine": True, "size_mm": 85.0}}
+
+
+def test_logs_combine_in_arch_seed_order(logs: dict[int, Path]):
+    assert list(logs) == [3, 7]
+    rollout, arch_of_episode = combined_rollout(logs)
+    assert rollout.episodes["episode"].to_list() == [0, 1, 2, 3, 4]
+    assert rollout.episodes["seed"].to_list() == [30, 31, 70, 71, 72]
+    assert arch_of_episode["arch_seed"].to_list() == [3, 3, 7, 7, 7]
+    assert sorted(set(rollout.steps["episode"].to_list())) == [0, 1, 2, 3, 4]
+
+
+def test_success_per_arch_type_variant_and_size(logs: dict[int, Path], arch: Arch):
+    rollout, arch_of_episode = combined_rollout(logs)
+    rows = per_arch_rows("c", rollout, arch_of_episode, ARCH_TABLE)
+    assert [(r["arch_seed"], r["successes"], r["episodes"]) for r in rows] == [(3, 0, 2), (7, 2, 3)]
+    vessels = target_vessels(rollout, arch_of_episode, {3: arch, 7: arch})
+    names = vessels["vessel"].to_list()
+    assert names[0] == names[1] == names[2] and names[3] == names[4] and names[0] != names[3]
+    reachable = {(7, names[0]), (3, names[3])}  # the first target's branch proven on arch 7 only
+    block = controller_block(rollout, vessels, reachable)
+    assert block["arches"] == 2 and block["episodes"] == 5 and block["success_rate"] == pytest.approx(0.4)
+    assert block["episodes_proven_reachable"] == 1 and block["success_rate_proven_reachable"] == 1.0
+    metrics = study_metrics({"c": block}, rows)["c"]
+    assert metrics["success_by_arch_type"] == {"I": 0.0, "III": pytest.approx(2 / 3)}
+    assert metrics["success_by_bovine"] == {"false": 0.0, "true": pytest.approx(2 / 3)}
+    assert metrics["success_by_size"] == {"large": pytest.approx(2 / 3), "small": 0.0}
+    assert metrics["arches_fully_solved"] == 0
+    assert metrics["mean_contact_force_mN"] == pytest.approx(2.0)
+
+
+def test_size_classes_and_missing_inputs(tmp_path: Path, logs: dict[int, Path]):
+    assert [size_class(x) for x in (69.9, 70.0, 79.9, 80.0)] == ["small", "medium", "medium", "large"]
+    with pytest.raises(ConfigError, match="no test logs"):
+        arch_logs(tmp_path / "empty")
+    rollout, arch_of_episode = combined_rollout(logs)
+    with pytest.raises(ConfigError, match="test arch 7 is not in the arch table"):
+        per_arch_rows("c", rollout, arch_of_episode, {3: ARCH_TABLE[3]})
