@@ -49,7 +49,7 @@ def main() -> None:
         md_tmp.write_text(table1_markdown(blocks, sources, paper=False))
         csv_tmp.write_text(table1_csv(blocks))
         per_arch_tmp.write_text(per_arch_csv(rows))
-        plot_success_by_arch(metrics, rows, figure_tmp)
+        plot_success_by_arch(metrics, figure_tmp)
     for name, block in metrics.items():
         print(f"{name}: {block['episodes']} episodes on {block['arches']} test arches, success "
               f"{block['success_rate']:.3f} ({block['success_rate_proven_reachable']} on the "

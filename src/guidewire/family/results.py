@@ -144,9 +144,8 @@ def study_metrics(blocks: Mapping[str, Mapping[str, Any]], rows: list[dict[str, 
             for name, block in blocks.items()}
 
 
-def plot_success_by_arch(metrics: Mapping[str, Mapping[str, Any]], rows: list[dict[str, Any]],
-                         path: str | Path) -> None:
-    """Success rate by arch type, by bovine variant and by size class (bars), and per arch against size."""
+def plot_success_by_arch(metrics: Mapping[str, Mapping[str, Any]], path: str | Path) -> None:
+    """Success rate on the test arches by arch type, by variant and by size class, one bar per controller."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -155,29 +154,28 @@ def plot_success_by_arch(metrics: Mapping[str, Mapping[str, Any]], rows: list[di
     from guidewire.reports.figures import PNG_METADATA
 
     names = list(metrics)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    arches = max(block["arches"] for block in metrics.values())
+    small, large = SIZE_BINS_MM
     panels = [("success_by_arch_type", list(ARCH_TYPES), "arch type", list(ARCH_TYPES)),
-              ("success_by_bovine", ["false", "true"], "variant", ["ordinary", "bovine"])]
+              ("success_by_bovine", ["false", "true"], "variant", ["ordinary", "bovine"]),
+              ("success_by_size", ["small", "medium", "large"], "outer width 2R + D",
+               [f"< {small:.0f} mm", f"{small:.0f}-{large:.0f} mm", f">= {large:.0f} mm"])]
+    fig, axes = plt.subplots(1, len(panels), figsize=(15, 4.4))
     width = 0.8 / len(names)
-    for ax, (key, values, label, ticks) in zip(axes[:2], panels):
+    for ax, (key, values, label, ticks) in zip(axes, panels):
         for i, name in enumerate(names):
             groups = metrics[name][key]
             ax.bar([x + i * width for x in range(len(values))], [groups.get(v, float("nan")) for v in values],
-                   width, label=name)
+                   width, label=name, color=f"C{i}")
         ax.set_xticks([x + width * (len(names) - 1) / 2 for x in range(len(values))], ticks)
         ax.set_xlabel(label)
-        ax.set_ylabel("success rate on the test arches")
-        ax.set_ylim(0, 1.05)
-    axes[0].legend(fontsize=8, loc="lower left")
-    for i, name in enumerate(names):
-        mine = [r for r in rows if r["controller"] == name]
-        axes[2].scatter([r["size_mm"] for r in mine], [r["success_rate"] + (i - 2) * 0.008 for r in mine], s=10,
-                        label=name, alpha=0.7)
-    axes[2].set_xlabel("arch outer width 2R + D [mm]")
-    axes[2].set_ylabel("success rate per test arch")
-    axes[2].set_ylim(-0.05, 1.05)
-    fig.suptitle("Controllers on 100 test arches never used in training or selection")
-    fig.tight_layout()
+        ax.set_ylim(0, 1.0)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("success rate on the test arches")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(names), fontsize=9, bbox_to_anchor=(0.5, 0.93))
+    fig.suptitle(f"Controllers on {arches} test arches never used in training or selection", y=0.99)
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
     fig.savefig(path, dpi=110, metadata=PNG_METADATA)
     plt.close(fig)
 
