@@ -1,0 +1,76 @@
+"""Does a history of observations help a generalist? Trains one generalist of the study with the last ``k``
+tracking observations stacked (gymnasium's FrameStackObservation, flattened: 16 k values) on the training
+arches, the checkpoint-selection evaluation on the selection arches exactly as the study's runs, and
+prints one JSON object: the selection curve beside the committed run's curve of the same generalist
+(``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation episodes. A
+benchmark, not a stage: its run directory is a throwaway one.
+
+    .venv/bin/python benchmarks/generalist_history.py --name generalist_baseline --history 4 --steps 120000
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+from gymnasium.wrappers import FlattenObservation, FrameStackObservation
+
+from guidewire.config import load_params
+from guidewire.family.config import load_study
+from guidewire.family.training import GeneralistRun, arch_files, generalist_params
+from guidewire.geometry import Arch, load_arch
+
+
+class HistoryRun(GeneralistRun):
+    """A generalist run whose envs stack the last ``history`` observations."""
+
+    history = 4
+
+    def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
+        return FlattenObservation(FrameStackObservation(super().env(arches, cycle=cycle), self.history))
+
+
+def committed_curve(name: str) -> dict[int, float]:
+    with open(Path("reports/generalisation/curves") / f"{name}.csv") as f:
+        return {int(r["step"]): float(r["success_rate"]) for r in csv.DictReader(f)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--params", default="params.yaml")
+    parser.add_argument("--study", default="generalisation/params.yaml")
+    parser.add_argument("--arches", default="data/generalisation/arches")
+    parser.add_argument("--name", default="generalist_baseline")
+    parser.add_argument("--history", type=int, default=4)
+    parser.add_argument("--steps", type=int, default=120000)
+    args = parser.parse_args()
+    study = load_study(args.study)
+    study = study.model_copy(update={"generalists": study.generalists.model_copy(update={"total_steps": args.steps})})
+    params = generalist_params(load_params(args.params), study)
+    training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
+                           for s in ("training", "selection"))
+    HistoryRun.history = args.history
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as workdir:
+        run = HistoryRun(params, study.generalists.controllers[args.name], study, training, selection,
+                         Path(workdir) / "run", "benchmark")
+        metrics = run.train()
+        rows = run.rows
+    committed = committed_curve(args.name)
+    print(json.dumps({
+        "name": args.name, "history": args.history, "steps": args.steps,
+        "observation_size": 16 * args.history,
+        "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
+        "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
+        "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],
+        "wall_s": round(time.perf_counter() - start, 1),
+    }))
+
+
+if __name__ == "__main__":
+    main()
