@@ -39,8 +39,8 @@ def main() -> None:
     blocks, rows = {}, []
     for name, folder in named_paths(args.logs, "--logs").items():
         rollout, arch_of_episode = combined_rollout(arch_logs(Path(folder)))
-        blocks[name] = controller_block(rollout, target_vessels(rollout, arch_of_episode, arches), reachable)
-        rows += per_arch_rows(name, rollout, arch_of_episode, arch_table)
+        blocks[name], scores = controller_block(rollout, target_vessels(rollout, arch_of_episode, arches), reachable)
+        rows += per_arch_rows(name, scores, arch_of_episode, arch_table)
     metrics = study_metrics(blocks, rows)
     sources = {name: str(folder) for name, folder in named_paths(args.logs, "--logs").items()}
     with staged_outputs(args.metrics, args.table_md, args.table_csv, args.per_arch, args.figure) as tmps:

@@ -27,21 +27,17 @@ from guidewire.sweeps.tradeoff import readme_section as sweep_section
 ROOT = Path(__file__).resolve().parents[1]
 
 
+STUDY_BLOCKS = (("reward_sweep", "sweeps/reward/tradeoff.json", sweep_section),
+                ("arch_sets", "generalisation/arch_sets.json", arch_sets_section),
+                ("reachability", "generalisation/reachability.json", reachability_section),
+                ("generalisation", "generalisation/criteria.json", generalisation_section))
+"""README block, its JSON input under reports/, the function that writes it."""
+
+
 def study_sections(reports: Path) -> dict[str, str]:
     """The blocks of the studies apart from the main pipeline (the reward sweep, the arch family)."""
-    blocks = {}
-    sweep = reports / "sweeps/reward/tradeoff.json"
-    if sweep.exists():
-        blocks["reward_sweep"] = sweep_section(json.loads(sweep.read_text()))
-    arch_sets = reports / "generalisation/arch_sets.json"
-    if arch_sets.exists():
-        blocks["arch_sets"] = arch_sets_section(json.loads(arch_sets.read_text()))
-    reachability = reports / "generalisation/reachability.json"
-    if reachability.exists():
-        blocks["reachability"] = reachability_section(json.loads(reachability.read_text()))
-    generalisation = reports / "generalisation/criteria.json"
-    if generalisation.exists():
-        blocks["generalisation"] = generalisation_section(json.loads(generalisation.read_text()))
+    blocks = {name: section(json.loads((reports / path).read_text()))
+              for name, path, section in STUDY_BLOCKS if (reports / path).exists()}
     fixed = _fixed_arch_runs(reports)
     if fixed:
         blocks["generalisation_fixed_arch"] = fixed_arch_section(fixed)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import polars as pl
 import pytest
 
 from guidewire.config import ConfigError
@@ -43,13 +44,13 @@ def test_logs_combine_in_arch_seed_order(logs: dict[int, Path]):
 
 def test_success_per_arch_type_variant_and_size(logs: dict[int, Path], arch: Arch):
     rollout, arch_of_episode = combined_rollout(logs)
-    rows = per_arch_rows("c", rollout, arch_of_episode, ARCH_TABLE)
-    assert [(r["arch_seed"], r["successes"], r["episodes"]) for r in rows] == [(3, 0, 2), (7, 2, 3)]
     vessels = target_vessels(rollout, arch_of_episode, {3: arch, 7: arch})
     names = vessels["vessel"].to_list()
     assert names[0] == names[1] == names[2] and names[3] == names[4] and names[0] != names[3]
     reachable = {(7, names[0]), (3, names[3])}  # the first target's branch proven on arch 7 only
-    block = controller_block(rollout, vessels, reachable)
+    block, scores = controller_block(rollout, vessels, reachable)
+    rows = per_arch_rows("c", scores, arch_of_episode, ARCH_TABLE)
+    assert [(r["arch_seed"], r["successes"], r["episodes"]) for r in rows] == [(3, 0, 2), (7, 2, 3)]
     assert block["arches"] == 2 and block["episodes"] == 5 and block["success_rate"] == pytest.approx(0.4)
     assert block["episodes_proven_reachable"] == 1 and block["success_rate_proven_reachable"] == 1.0
     metrics = study_metrics({"c": block}, rows)["c"]
@@ -65,5 +66,6 @@ def test_size_classes_and_missing_inputs(tmp_path: Path, logs: dict[int, Path]):
     with pytest.raises(ConfigError, match="no test logs"):
         arch_logs(tmp_path / "empty")
     rollout, arch_of_episode = combined_rollout(logs)
+    _, scores = controller_block(rollout, arch_of_episode.with_columns(vessel=pl.lit("lsa")), set())
     with pytest.raises(ConfigError, match="test arch 7 is not in the arch table"):
-        per_arch_rows("c", rollout, arch_of_episode, {3: ARCH_TABLE[3]})
+        per_arch_rows("c", scores, arch_of_episode, {3: ARCH_TABLE[3]})

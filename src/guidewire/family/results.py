@@ -13,7 +13,7 @@ import numpy as np
 import polars as pl
 
 from guidewire.config import ConfigError
-from guidewire.criteria import compute_criteria, episode_criteria, read_logs
+from guidewire.criteria import criteria_and_episodes, read_logs
 from guidewire.family.report import read_arch_rows
 from guidewire.geometry import Arch
 from guidewire.recording.schema import Rollout
@@ -68,18 +68,19 @@ def read_reachable(path: Path) -> set[tuple[int, str]]:
         return {(int(r["arch_seed"]), r["vessel"]) for r in csv.DictReader(f) if r["verified"] == "true"}
 
 
-def controller_block(rollout: Rollout, vessels: pl.DataFrame, reachable: set[tuple[int, str]]) -> dict[str, Any]:
+def controller_block(rollout: Rollout, vessels: pl.DataFrame,
+                     reachable: set[tuple[int, str]]) -> tuple[dict[str, Any], pl.DataFrame]:
     """The criteria of ``reports/criteria.json`` over every test episode, with ``arches`` and ``episodes``,
-    and the success rate over the episodes whose target branch has a replayed reachability proof."""
-    block = compute_criteria(rollout)
+    and the success rate over the episodes whose target branch has a replayed reachability proof; and the
+    per-episode scores (:func:`guidewire.criteria.episode_criteria`) they came from."""
+    block, scores = criteria_and_episodes(rollout)
     block["arches"] = vessels["arch_seed"].n_unique()
     block["episodes"] = rollout.episodes.height
-    proven = vessels.filter(pl.struct("arch_seed", "vessel").map_elements(
-        lambda r: (r["arch_seed"], r["vessel"]) in reachable, return_dtype=pl.Boolean))["episode"]
-    success = rollout.episodes.filter(pl.col("episode").is_in(proven.to_list()))["success"]
+    proven = [episode for episode, arch_seed, vessel in vessels.iter_rows() if (arch_seed, vessel) in reachable]
+    success = scores.filter(pl.col("episode").is_in(proven))["success"]
     block["episodes_proven_reachable"] = success.len()
     block["success_rate_proven_reachable"] = float(success.mean()) if success.len() else None
-    return block
+    return block, scores
 
 
 def read_arch_table(path: Path) -> dict[int, dict[str, Any]]:
@@ -87,11 +88,13 @@ def read_arch_table(path: Path) -> dict[int, dict[str, Any]]:
     return read_arch_rows(path, "test")
 
 
-def per_arch_rows(controller: str, rollout: Rollout, arch_of_episode: pl.DataFrame,
+def per_arch_rows(controller: str, scores: pl.DataFrame, arch_of_episode: pl.DataFrame,
                   arch_table: Mapping[int, Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """One row per test arch: its type, variant, size and the controller's success and mean force there."""
-    scores = episode_criteria(rollout).join(arch_of_episode, on="episode")
-    grouped = scores.group_by("arch_seed").agg(
+    """One row per test arch: its type, variant, size and the controller's success and mean force there.
+
+    :param scores: the per-episode scores of :func:`controller_block`.
+    """
+    grouped = scores.join(arch_of_episode, on="episode").group_by("arch_seed").agg(
         pl.len().alias("episodes"), pl.col("success").sum().alias("successes"),
         pl.col("mean_contact_force_mN").mean().alias("force")).sort("arch_seed")
     rows = []
