@@ -54,7 +54,7 @@ sac:
   learning_rate: 0.00199
   batch_size: 164
   buffer_size: 1000000
-  learning_starts: 10000      # random warm-up steps
+  learning_starts: 10000      # warm-up steps before the first update (uniform random or demonstrated episodes)
   gamma: 0.99
   tau: 0.005
   ent_coef: auto
@@ -62,11 +62,12 @@ sac:
   gradient_steps: 1
   n_step_returns: 3           # 3-step critic targets: the success bonus reaches the critic sooner
   fused_adam: true            # one fused Adam kernel over all parameters
+  demonstration_fraction: 0.5 # every second warm-up episode driven by the privileged heuristic (0: the paper's random warm-up)
 
 # Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
 # (README: the paper profile); the default trains both controllers at once, one core each.
 train:
-  total_steps: 100000
+  total_steps: 50000
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...

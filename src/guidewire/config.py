@@ -265,6 +265,10 @@ class SacConfig(Section):
     """Critic targets over this many rewarded steps (1: the one-step target of plain SAC)."""
     fused_adam: bool
     """Adam's fused kernel for actor and critics: one pass over all parameters instead of one per tensor."""
+    demonstration_fraction: float = Field(default=0.0, ge=0, le=1)
+    """Share of the warm-up episodes (the first ``learning_starts`` steps) driven by the privileged
+    heuristic instead of uniform random actions; their transitions enter the replay buffer like any
+    other (0: the paper's uniform random warm-up)."""
 
     @model_validator(mode="after")
     def _positive_layers(self) -> SacConfig:
@@ -389,16 +393,20 @@ def parse_params(raw: Any, source: str = "params") -> Params:
         raise ConfigError(f"{source}: " + "; ".join(lines)) from None
 
 
-def load_params(path: str | Path = "params.yaml") -> Params:
-    """Read and validate a params file; raise ConfigError naming the file or the key."""
+def read_yaml(path: str | Path) -> Any:
+    """A YAML file's content; ConfigError naming the file when it is missing or not valid YAML."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from None
-    return parse_params(raw, str(path))
+
+
+def load_params(path: str | Path = "params.yaml") -> Params:
+    """Read and validate a params file; raise ConfigError naming the file or the key."""
+    return parse_params(read_yaml(path), str(path))
 
 
 def to_plain(section: BaseModel) -> dict[str, Any]:

@@ -6,10 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TypeVar
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
-from guidewire.config import ConfigError
+from guidewire.config import ConfigError, read_yaml
 
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -17,12 +16,7 @@ Model = TypeVar("Model", bound=BaseModel)
 def load_model(path: str | Path, model: type[Model]) -> Model:
     """``path`` parsed as YAML and validated as ``model``; ConfigError for a missing file, bad YAML or keys."""
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    raw = read_yaml(path)
     try:
         return model.model_validate(raw)
     except ValidationError as exc:

@@ -115,6 +115,7 @@ class RunManager:
     def __init__(self, runs_root: Path, params_path: Path, arch_path: Path, params: Params) -> None:
         self.root, self.params = Path(runs_root).resolve(), params
         self.params_path, self.arch_path = Path(params_path).resolve(), Path(arch_path).resolve()
+        self._keys: dict[tuple[str, int], str] = {}
 
     def runs(self) -> list[tuple[str, int]]:
         """Every (controller, training seed) of the params, controllers first."""
@@ -124,7 +125,10 @@ class RunManager:
         return self.root / run_name(controller, seed)
 
     def key(self, controller: str, seed: int) -> str:
-        return run_key(self.params, controller, seed, self.arch_path)
+        """The run's key, computed once: it hashes the code and the arch, and waiting polls it every POLL_S."""
+        if (controller, seed) not in self._keys:
+            self._keys[controller, seed] = run_key(self.params, controller, seed, self.arch_path)
+        return self._keys[controller, seed]
 
     def is_done(self, controller: str, seed: int) -> bool:
         done = _read_json(self.workdir(controller, seed) / "done.json")

@@ -45,6 +45,7 @@ from tqdm import tqdm
 from guidewire.config import Params, to_plain
 from guidewire.control.evaluation import curve_row, run_episodes
 from guidewire.env import AorticArchEnv
+from guidewire.env.heuristic import HeuristicController
 from guidewire.geometry import Arch
 
 PROGRESS_EVERY_STEPS = 200
@@ -72,6 +73,47 @@ def algorithm_class(name: str) -> type[OffPolicyAlgorithm]:
     return SAC
 
 
+class DemonstrationWarmup:
+    """Mixin for an SB3 off-policy algorithm: during the warm-up a share of the episodes follow the
+    privileged heuristic instead of uniform random actions.
+
+    Warm-up episode k (counted from the start of this process's ``learn``) is a demonstration when
+    ``floor((k + 1) f) > floor(k f)`` for ``f = demonstration_fraction`` (for 0.5: every second
+    episode, from the second): spread evenly and chosen without a random draw. The heuristic's actions
+    enter the replay buffer with the controller's own reward, so each controller learns what the
+    heuristic's routes cost under its reward; after ``learning_starts`` steps the policy acts alone.
+    """
+
+    demonstration_fraction: float = 0.0
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_demonstrator", "_warmup_episode"]
+
+    def _sample_action(self, learning_starts: int, action_noise: Any = None, n_envs: int = 1):
+        if self.num_timesteps >= learning_starts or self.demonstration_fraction == 0.0:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        env = self.env.envs[0].unwrapped
+        if env.sim.sim_time_s == 0.0:  # a new episode: demonstrate it or not
+            k = getattr(self, "_warmup_episode", -1) + 1
+            f = self.demonstration_fraction
+            self._warmup_episode = k
+            self._demonstrator = HeuristicController(env) if math.floor((k + 1) * f) > math.floor(k * f) else None
+        if getattr(self, "_demonstrator", None) is None:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        action = self._demonstrator.act()[None, :]  # the action space is [-1, 1]^2: no rescaling
+        return action, action
+
+
+def training_class(algorithm: str, demonstration_fraction: float) -> type[OffPolicyAlgorithm]:
+    """The class a run trains with: ``algorithm_class`` with the heuristic warm-up when it has a share."""
+    base = algorithm_class(algorithm)
+    if demonstration_fraction == 0.0:
+        return base
+    cls = type(f"Demonstrated{base.__name__}", (DemonstrationWarmup, base), {})
+    cls.demonstration_fraction = demonstration_fraction
+    return cls
+
+
 def load_policy(path: str | Path, algorithm: str) -> BasePolicy:
     """A policy saved by :meth:`TrainingRun.evaluate` (``best.zip``), on the CPU, in evaluation mode.
 
@@ -90,7 +132,7 @@ def make_sac(env: Monitor, params: Params, seed: int) -> OffPolicyAlgorithm:
     if cfg.fused_adam:
         policy_kwargs["optimizer_kwargs"] = {"fused": True}
     kwargs: dict[str, Any] = {"tau": cfg.tau} if cfg.algorithm == "sac" else {}
-    return algorithm_class(cfg.algorithm)(
+    return training_class(cfg.algorithm, cfg.demonstration_fraction)(
         "MlpPolicy",
         env,
         learning_rate=cfg.learning_rate,
@@ -247,8 +289,9 @@ class TrainingRun:
         self.rows, self.best_success, self.best_step = state["rows"], state["best_success"], state["best_step"]
         self.best_reward = state["best_reward"]
         self.wall_time_before_s = state["wall_time_s"]
-        model = algorithm_class(self.params.sac.algorithm).load(self.checkpoint_dir / "model.zip", env=env,
-                                                               device="cpu")
+        cfg = self.params.sac
+        model = training_class(cfg.algorithm, cfg.demonstration_fraction).load(
+            self.checkpoint_dir / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(self.checkpoint_dir / "replay.pkl")
         rng = pickle.loads((self.checkpoint_dir / "rng.pkl").read_bytes())
         torch.set_rng_state(rng["torch"])

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from guidewire.config import Params, load_params
 from guidewire.env.render import ArchRenderer
-from guidewire.geometry import Arch, build_arch, load_arch
+from guidewire.geometry import Arch, ClosestPoints, build_arch, load_arch
 from guidewire.rewards import reward_terms
 from guidewire.sim import StepResult, Vessel, WireSim
 
@@ -138,9 +138,10 @@ class AorticArchEnv(gym.Env):
         tip = self.sim.tip_position.copy()
         self._last_tip = tip
         self._last_action = np.zeros(2, dtype=np.float32)
-        self._pathlength_mm = self._pathlength(tip)
+        closest = self.arch.centerlines.closest(tip)
+        self._pathlength_mm = self._pathlength_from(closest)
         self.last_step_result = None
-        return self._observation(tip), self._info(tip, self._pathlength_mm, None, {}, reached=False)
+        return self._observation(tip), self._info(tip, self._pathlength_mm, closest, None, {}, reached=False)
 
     def step(self, action: np.ndarray):
         action = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
@@ -152,7 +153,8 @@ class AorticArchEnv(gym.Env):
             tip = self._last_tip.copy()
             result = StepResult(result.contact_force_uN if np.isfinite(result.contact_force_uN) else 0.0,
                                 0.0, np.zeros((0, 2)), np.zeros(0), result.valve_contact, True)
-        pathlength = self._pathlength(tip)
+        closest = self.arch.centerlines.closest(tip)  # once per step: path length and centerline distance
+        pathlength = self._pathlength_from(closest)
         reached = bool(np.linalg.norm(tip - self.target) < self.params.env.target_threshold_mm)
         terms = reward_terms(
             self.weights,
@@ -162,7 +164,7 @@ class AorticArchEnv(gym.Env):
             valve_contact=result.valve_contact,
         )
         observation = self._observation(tip, last_tip=self._last_tip, action=action)
-        info = self._info(tip, pathlength, result, terms, reached=reached)
+        info = self._info(tip, pathlength, closest, result, terms, reached=reached)
         info["translation_mm_s"], info["rotation_rad_s"] = translation_mm_s, rotation_rad_s
         self._last_tip, self._last_action, self._pathlength_mm = tip, action, pathlength
         self.last_step_result = result
@@ -181,10 +183,12 @@ class AorticArchEnv(gym.Env):
     # ------------------------------------------------------------------------------ helpers
     def _pathlength(self, tip: np.ndarray) -> float:
         """Path length [mm] along the centerlines from the tip's closest point to the target's."""
-        g = self.arch.centerlines
-        c = g.closest(tip)
+        return self._pathlength_from(self.arch.centerlines.closest(tip))
+
+    def _pathlength_from(self, closest: ClosestPoints) -> float:
+        """Path length [mm] along the centerlines from ``closest`` (the tip's closest point) to the target's."""
         t = self._target_closest
-        return float(g.graph_distance(c.edge, c.s_mm, t.edge, t.s_mm)[0])
+        return float(self.arch.centerlines.graph_distance(closest.edge, closest.s_mm, t.edge, t.s_mm)[0])
 
     def normalise(self, points_mm: np.ndarray) -> np.ndarray:
         """Positions [mm] to the observation's [-1, 1] scale (clipped)."""
@@ -198,7 +202,7 @@ class AorticArchEnv(gym.Env):
         parts = [self.normalise(tip), self.normalise(last_tip), action, self.normalise(self.target)]
         return np.concatenate(parts).astype(np.float32)
 
-    def _info(self, tip: np.ndarray, pathlength_mm: float, result: StepResult | None,
+    def _info(self, tip: np.ndarray, pathlength_mm: float, closest: ClosestPoints, result: StepResult | None,
               terms: dict[str, float], *, reached: bool) -> dict[str, Any]:
         info: dict[str, Any] = {
             "is_success": reached,
@@ -208,7 +212,7 @@ class AorticArchEnv(gym.Env):
             "peak_contact_force_uN": 0.0 if result is None else result.peak_contact_force_uN,
             "valve_contact": False if result is None else result.valve_contact,
             "pathlength_mm": pathlength_mm,
-            "centerline_distance_mm": float(self.arch.centerlines.distance(tip)[0]),
+            "centerline_distance_mm": float(closest.distance_mm[0]),
             "inserted_length_mm": self.sim.inserted_length_mm,
             "rotation_rad": self.sim.rotation_rad,
             "sim_error": False if result is None else result.sim_error,

@@ -418,8 +418,9 @@ class WireSim:
         self._pusher.velocity = (float(v * self._axis[0]), float(v * self._axis[1]))
         if w_rad_s != 0.0:
             self._rotation_rad += w_rad_s * dt_s
-            for index in range(min(len(self._springs), len(self._layout.tip_rest_rad))):
-                self._springs[index].rest_angle = self._rest_angle(index)
+            cos_rotation, rests = math.cos(self._rotation_rad), self._layout.tip_rest_rad
+            for index in range(min(len(self._springs), len(rests))):
+                self._springs[index].rest_angle = rests[index] * cos_rotation * self._bend_scale  # = _rest_angle
         self._contacts.start_substep()
         self._space.step(dt_s)
         self._contacts.end_substep(dt_s)
