@@ -8,8 +8,10 @@ import json
 import os
 import re
 import signal
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -184,9 +186,16 @@ def test_a_run_goes_to_the_ray_cluster_at_ray_address(tmp_path: Path):
     ray = str(Path(sys.executable).parent / "ray")
     port = _free_port()
     env = {**pipeline_env(), "RAY_USAGE_STATS_ENABLED": "0"}
-    subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=1", "--include-dashboard=false"],
-                   check=True, env=env, capture_output=True)
+    # A head of its own (own temp dir, own process group, ended by signal): `ray stop` would stop every Ray
+    # process of the machine, a user's running trainings included. Short temp dir: Unix sockets live there.
+    temp_dir = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+    head = subprocess.Popen(
+        [ray, "start", "--head", f"--port={port}", "--num-cpus=1", "--include-dashboard=false",
+         f"--temp-dir={temp_dir}"],
+        env=env, stdout=(tmp_path / "ray_start.log").open("w"), stderr=subprocess.STDOUT, start_new_session=True)
     try:
+        # A file, not a pipe, for its output: the services it leaves running would hold a pipe open.
+        assert head.wait(timeout=120) == 0, (tmp_path / "ray_start.log").read_text()
         result = subprocess.run(
             [sys.executable, "pipeline/train.py", "--controller", "quality", "--seed", "1", "--params", "params.yaml",
              "--arch", "data/geometry/arch.json", "--model-dir", "data/models/quality-seed1",
@@ -198,7 +207,19 @@ def test_a_run_goes_to_the_ray_cluster_at_ray_address(tmp_path: Path):
         assert "Started a local Ray instance" not in output
         assert (project / "data/models/quality-seed1/best.zip").exists()
     finally:
-        subprocess.run([ray, "stop", "--force"], env=env, capture_output=True)
+        _stop_head(head, temp_dir)
+
+
+def _stop_head(head: subprocess.Popen, temp_dir: str) -> None:
+    """End the head's services, which stay in the process group of `ray start`: SIGTERM, then SIGKILL
+    (gcs_server and raylet may outlive SIGTERM)."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(head.pid, sig)
+        except ProcessLookupError:
+            break
+        time.sleep(5.0)
+    shutil.rmtree(temp_dir, ignore_errors=True)
 
 
 def _free_port() -> int:
