@@ -13,7 +13,6 @@ import argparse
 import csv
 import io
 import json
-import multiprocessing
 import shutil
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from guidewire.family.reach import reach_arch, verify
 from guidewire.family.report import read_arch_rows
 from guidewire.geometry import load_arch
 from guidewire.io import staged_outputs
+from guidewire.recording.parallel import spawn_pool
 
 TABLE_COLUMNS = ("set", "arch_seed", "arch_type", "bovine", "vessel", "reached", "verified", "attempts", "steps",
                  "covered_fraction")
@@ -86,13 +86,12 @@ def main() -> None:
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     rows: list[dict[str, Any]] = []
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(params.evaluate.workers) as pool:
+    with spawn_pool(params.evaluate.workers) as pool:
         for name in study.reachability.sets:
             tasks = [(str(Path(args.params).resolve()), str(Path(args.arches) / name / f"{seed}.json"), seed,
                       study.reachability.max_attempts) for seed in study.sets.seeds(name)]
             proofs = {}
-            for seed, results in tqdm(pool.imap(_arch_task, tasks), total=len(tasks), desc=name, unit="arch"):
+            for seed, results in tqdm(pool.map(_arch_task, tasks), total=len(tasks), desc=name, unit="arch"):
                 proofs[str(seed)] = results
                 for r in results:
                     rows.append({"set": name, "arch_seed": seed, **info[seed], "vessel": r["vessel"],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -22,17 +23,46 @@ TINY = {
 PIPELINE_FILES = ("dvc.yaml", "params.yaml", ".gitignore", "pipeline", "src", "sweeps", "generalisation")
 
 
+COMMAND_TIMEOUT_S = 1200
+"""Longest a command of a test may take (the tiny pipeline takes a few minutes): past it the test fails with
+every Python process's stack instead of waiting until the CI run's own limit."""
+
+
 def pipeline_env() -> dict[str, str]:
     env = dict(os.environ)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env["PYTHONFAULTHANDLER"] = "1"  # SIGABRT makes each Python process print its stack (a hung command's)
     return env
 
 
-def run(cwd: Path, *cmd: str, check: bool = True) -> subprocess.CompletedProcess:
-    result = subprocess.run(cmd, cwd=cwd, env=pipeline_env(), capture_output=True, text=True)
+def run(cwd: Path, *cmd: str, check: bool = True, timeout_s: float = COMMAND_TIMEOUT_S) -> subprocess.CompletedProcess:
+    """Run ``cmd`` in its own process group; AssertionError with its output if it fails or outlives ``timeout_s``."""
+    with subprocess.Popen(cmd, cwd=cwd, env=pipeline_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True, start_new_session=True) as process:
+        try:
+            stdout, stderr = process.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            stdout, stderr = _stacks_and_kill(process)
+            raise AssertionError(f"{' '.join(cmd)} still running after {timeout_s:.0f} s; its output and every "
+                                 f"process's stack:\n{stdout[-20000:]}\n{stderr[-20000:]}") from None
+    result = subprocess.CompletedProcess(cmd, process.returncode, stdout, stderr)
     if check and result.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({result.returncode}):\n{result.stdout}\n{result.stderr}")
     return result
+
+
+def _stacks_and_kill(process: subprocess.Popen) -> tuple[str, str]:
+    """SIGABRT to the command's process group (faulthandler prints each stack), then SIGKILL; its output."""
+    for sig, wait_s in ((signal.SIGABRT, 10), (signal.SIGKILL, 30)):
+        try:
+            os.killpg(process.pid, sig)
+        except ProcessLookupError:
+            pass
+        try:
+            return process.communicate(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            continue
+    return "", ""
 
 
 def dvc(cwd: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:

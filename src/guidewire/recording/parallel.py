@@ -1,13 +1,17 @@
 """Evaluation rollouts on several processes, written in episode order as if run one after another.
 
 Every episode is seeded by its own seed and the policy is deterministic, so which process runs an
-episode does not change it: the logs are byte-identical to a single-process run.
+episode does not change it: the logs are byte-identical to a single-process run. A worker that dies (killed,
+out of memory, a crash in its set-up) ends the evaluation with ``BrokenProcessPool`` instead of a wait for
+episodes that never come.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from typing import Any
 
@@ -38,6 +42,19 @@ def _renumbered(record: EpisodeRecord, index: int) -> EpisodeRecord:
     return replace(record, episode={**record.episode, "episode": index}, steps=steps)
 
 
+@contextlib.contextmanager
+def spawn_pool(workers: int, initializer: Callable[..., None] | None = None,
+               initargs: tuple = ()) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``workers`` spawned processes. A worker that dies raises ``BrokenProcessPool`` in the caller;
+    on any error the tasks not yet started are dropped (no work for a result that will not be written)."""
+    context = multiprocessing.get_context("spawn")  # no fork of a process that holds torch threads
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=initializer, initargs=initargs)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
 def _run_chunk(task: tuple[int, Sequence[int]]) -> list[EpisodeRecord]:
     first, seeds = task
     recorder = RolloutRecorder()
@@ -60,10 +77,9 @@ def rollout_episodes_parallel(
     seeds = [int(s) for s in seeds]
     tasks = [(k, seeds[k : k + CHUNK_EPISODES]) for k in range(0, len(seeds), CHUNK_EPISODES)]
     rows: list[dict[str, Any]] = []
-    context = multiprocessing.get_context("spawn")  # no fork of a process that holds torch threads
-    with context.Pool(workers, initializer=_init_worker, initargs=(factory,)) as pool, \
+    with spawn_pool(workers, _init_worker, (factory,)) as pool, \
             tqdm(total=len(seeds), desc="episodes", unit="ep", disable=not progress) as bar:
-        for records in pool.imap(_run_chunk, tasks):
+        for records in pool.map(_run_chunk, tasks):
             for record in records:
                 for writer in writers:
                     writer.write_episode(record)
@@ -72,4 +88,4 @@ def rollout_episodes_parallel(
     return episodes_frame(rows)
 
 
-__all__ = ["EnvAndPolicy", "rollout_episodes_parallel"]
+__all__ = ["EnvAndPolicy", "rollout_episodes_parallel", "spawn_pool"]
