@@ -83,17 +83,20 @@ def test_evaluation_is_byte_identical_when_rerun(tiny_pipeline):
 
 
 def test_episodes_do_not_depend_on_the_number_of_worker_processes(tiny_pipeline, rollouts, tmp_path):
+    """The tiny pipeline's 4 episodes ran in the stage's own process (one chunk); 12 episodes run on the two
+    worker processes of a pool. Episode i has seed i either way, so the first 4 must be the same, byte for byte."""
     params = yaml.safe_load((tiny_pipeline / "params.yaml").read_text())
-    assert params["evaluate"]["workers"] == 2
-    params["evaluate"]["workers"] = 1
+    assert params["evaluate"]["workers"] == 2 and params["evaluate"]["episodes"] == 4
+    params["evaluate"]["episodes"] = 12
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     run(tiny_pipeline, sys.executable, "pipeline/evaluate.py", "--controller", "quality",
         "--params", str(tmp_path / "params.yaml"), "--arch", "data/geometry/arch.json",
         "--model", "data/models/quality-seed0/best.zip", "--mcap", str(tmp_path / "q.mcap"),
         "--rrd", str(tmp_path / "q.rrd"))
-    single = read_rollout(tmp_path / "q.mcap")
-    assert single.steps.equals(rollouts["quality-seed0"].steps)
-    assert single.episodes.equals(rollouts["quality-seed0"].episodes)
+    pooled = read_rollout(tmp_path / "q.mcap")
+    assert pooled.episodes.height == 12
+    assert pooled.steps.filter(pl.col("episode") < 4).equals(rollouts["quality-seed0"].steps)
+    assert pooled.episodes.head(4).equals(rollouts["quality-seed0"].episodes)
 
 
 def test_comparison_recording_has_every_controller_on_one_target(tiny_pipeline):

@@ -67,12 +67,14 @@ def test_verify_reruns_the_cheap_stages_and_compares_with_dvc_lock(tiny_pipeline
     assert "data/rollouts/quality-seed0.rrd: not comparable" in out
     assert "running train@" not in out  # training is never re-run
 
+    # The first stage, which has nothing upstream to re-run: the cheapest check of a wrong hash.
     lock = yaml.safe_load((project / "dvc.lock").read_text())
-    for out_entry in lock["stages"]["criteria"]["outs"]:
-        if out_entry["path"] == "reports/criteria.json":
+    for out_entry in lock["stages"]["geometry"]["outs"]:
+        if out_entry["path"] == "data/geometry/arch.json":
             out_entry["md5"] = "0" * 32
     (project / "dvc.lock").write_text(yaml.safe_dump(lock, sort_keys=False))
     run(project, "git", "commit", "-qam", "a wrong hash")
-    tampered = run(project, sys.executable, "pipeline/verify.py", "--stage", "criteria", check=False)
+    tampered = run(project, sys.executable, "pipeline/verify.py", "--stage", "geometry", check=False)
     assert tampered.returncode == 1
-    assert "reports/criteria.json: DIFFERS (dvc.lock 000000000000" in tampered.stdout
+    assert "data/geometry/arch.json: DIFFERS (dvc.lock 000000000000" in tampered.stdout
+    assert "running evaluate" not in tampered.stdout.lower()

@@ -51,10 +51,6 @@ def _bar_segments(log: str, total: int) -> list[tuple[int, int]]:
     return [(first, last) for first, last in segments]
 
 
-def _train_all(project: Path) -> None:
-    dvc(project, "repro", *(f"train@{c}-{s}" for c, s in RUNS))
-
-
 def test_best_checkpoint_is_the_most_successful_then_the_most_rewarded():
     from guidewire.control.training import is_better
 
@@ -114,10 +110,11 @@ def test_runs_trained_side_by_side_on_both_cores(tiny_pipeline: Path):
 
 
 def test_same_seed_same_curve_other_seed_other_curve(tiny_pipeline: Path, tmp_path: Path):
-    again = make_project(tmp_path, TINY)
-    _train_all(again)
-    for controller, seed in RUNS:
-        run = _name(controller, seed)
+    """Seed 0 of both controllers trained again, in another project (both at once, one round on two cores)."""
+    again = make_project(tmp_path, {**TINY, "train": {**TINY["train"], "seeds": [0]}})
+    dvc(again, "repro", "train@baseline-0", "train@quality-0")
+    for controller in ("baseline", "quality"):
+        run = _name(controller, 0)
         assert (again / f"reports/curves/{run}.csv").read_bytes() == \
             (tiny_pipeline / f"reports/curves/{run}.csv").read_bytes(), run
     for controller in ("baseline", "quality"):

@@ -8,6 +8,7 @@ from concurrent.futures.process import BrokenProcessPool
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from polars.testing import assert_frame_equal
 
 import guidewire
@@ -43,6 +44,14 @@ def failing_setup() -> tuple[gym.Env, object]:
     raise OSError("model file unreadable")
 
 
+BUILT_IN: list[int] = []  # pids of the processes that ran ``recorded`` (a worker's list is its own)
+
+
+def recorded() -> tuple[gym.Env, object]:
+    BUILT_IN.append(os.getpid())
+    return pushing()
+
+
 def test_two_workers_give_the_episodes_of_one_process() -> None:
     parallel = rollout_episodes_parallel(pushing, SEEDS, workers=2, progress=False)
     env, policy = pushing()
@@ -56,3 +65,14 @@ def test_two_workers_give_the_episodes_of_one_process() -> None:
 def test_a_lost_worker_ends_the_evaluation_with_an_error(factory) -> None:
     with pytest.raises(BrokenProcessPool):
         rollout_episodes_parallel(factory, SEEDS, workers=2, progress=False)
+
+
+@pytest.mark.parametrize("workers, seeds", [(1, SEEDS), (2, SEEDS[:8])], ids=["one worker", "one chunk"])
+def test_one_worker_or_one_chunk_runs_here_with_the_same_episodes(workers, seeds) -> None:
+    threads = torch.get_num_threads()
+    BUILT_IN.clear()
+    here = rollout_episodes_parallel(recorded, seeds, workers=workers, progress=False)
+    assert BUILT_IN == [os.getpid()]  # no process was started
+    assert torch.get_num_threads() == threads  # the worker set-up (one thread) is undone
+    env, policy = pushing()
+    assert_frame_equal(here, rollout_episodes(env, policy, seeds, progress=False).episodes)

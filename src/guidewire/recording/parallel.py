@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from typing import Any
@@ -26,6 +26,10 @@ EnvAndPolicy = Callable[[], tuple[gym.Env, Policy]]
 """A picklable factory that builds the env and its policy inside a worker process."""
 CHUNK_EPISODES = 8
 """Episodes per task handed to a worker: small enough to keep both busy, large enough to amortise IPC."""
+
+Chunk = tuple[int, Sequence[int]]
+"""The index of a chunk's first episode and the chunk's seeds."""
+ChunkRunner = Callable[[Sequence[Chunk]], Iterable[list[EpisodeRecord]]]
 
 _worker: dict[str, Any] = {}
 
@@ -55,11 +59,32 @@ def spawn_pool(workers: int, initializer: Callable[..., None] | None = None,
         pool.shutdown(cancel_futures=True)
 
 
-def _run_chunk(task: tuple[int, Sequence[int]]) -> list[EpisodeRecord]:
+def _run_chunk(task: Chunk) -> list[EpisodeRecord]:
     first, seeds = task
     recorder = RolloutRecorder()
     return [_renumbered(run_episode(_worker["env"], _worker["policy"], seed, recorder), first + i)
             for i, seed in enumerate(seeds)]
+
+
+@contextlib.contextmanager
+def _chunk_runner(factory: EnvAndPolicy, workers: int, chunks: int) -> Iterator[ChunkRunner]:
+    """Runs chunks in order: on a pool of worker processes, or in this process when one worker would do
+    (``workers`` 1, or a single chunk: no process start-up for a handful of episodes). This process is set
+    up as a worker would be (one torch thread), and given back its thread count afterwards."""
+    if workers > 1 and chunks > 1:
+        with spawn_pool(workers, _init_worker, (factory,)) as pool:
+            yield lambda tasks: pool.map(_run_chunk, tasks)
+        return
+    import torch
+
+    threads = torch.get_num_threads()
+    _init_worker(factory)
+    try:
+        yield lambda tasks: map(_run_chunk, tasks)
+    finally:
+        _worker.pop("env").close()
+        _worker.clear()
+        torch.set_num_threads(threads)
 
 
 def rollout_episodes_parallel(
@@ -69,7 +94,8 @@ def rollout_episodes_parallel(
     workers: int = 2,
     progress: bool = True,
 ) -> pl.DataFrame:
-    """Run one episode per seed on ``workers`` processes; every writer gets the episodes in seed order.
+    """Run one episode per seed on ``workers`` processes (in this one for ``workers`` 1 or at most
+    ``CHUNK_EPISODES`` seeds); every writer gets the episodes in seed order.
 
     :param factory: builds ``(env, policy)`` in each worker (e.g. a ``functools.partial`` of a module-level function).
     :returns: the episodes table.
@@ -77,9 +103,9 @@ def rollout_episodes_parallel(
     seeds = [int(s) for s in seeds]
     tasks = [(k, seeds[k : k + CHUNK_EPISODES]) for k in range(0, len(seeds), CHUNK_EPISODES)]
     rows: list[dict[str, Any]] = []
-    with spawn_pool(workers, _init_worker, (factory,)) as pool, \
+    with _chunk_runner(factory, workers, len(tasks)) as run_chunks, \
             tqdm(total=len(seeds), desc="episodes", unit="ep", disable=not progress) as bar:
-        for records in pool.map(_run_chunk, tasks):
+        for records in run_chunks(tasks):
             for record in records:
                 for writer in writers:
                     writer.write_episode(record)
