@@ -117,7 +117,6 @@ def test_same_seed_same_curve_other_seed_other_curve(tiny_pipeline: Path, tmp_pa
         run = _name(controller, 0)
         assert (again / f"reports/curves/{run}.csv").read_bytes() == \
             (tiny_pipeline / f"reports/curves/{run}.csv").read_bytes(), run
-    for controller in ("baseline", "quality"):
         first, second = (tiny_pipeline / f"data/models/{_name(controller, s)}/best.zip" for s in (0, 1))
         assert first.read_bytes() != second.read_bytes(), f"{controller}: both seeds trained the same policy"
 

@@ -17,7 +17,7 @@ from guidewire.recording.parallel import rollout_episodes_parallel
 from guidewire.recording.rollout import rollout_episodes
 
 MAX_STEPS = 12
-SEEDS = list(range(10))  # two chunks of CHUNK_EPISODES and a short one: both workers get work
+SEEDS = list(range(10))  # a chunk of CHUNK_EPISODES (8) and one of 2: both workers get work
 
 
 def _env() -> gym.Env:
