@@ -69,7 +69,9 @@ def test_same_params_same_bytes(project: Path):
 def test_overlapping_sets_stop_the_stage_with_one_error(tmp_path: Path):
     project = make_project(tmp_path)
     _study(project, test={"first_seed": 1, "count": 3})
-    result = dvc(project, "repro", "generalisation/dvc.yaml", check=False)
+    # The stage alone: `dvc repro generalisation/dvc.yaml` orders independent stages by hash, and may train the
+    # main controllers (default params, tens of minutes) before it reaches this one.
+    result = dvc(project, "repro", "generalisation/dvc.yaml:arch_sets", check=False)
     assert result.returncode != 0
     assert "generalisation/params.yaml: sets: Value error, training seeds [0, 4) overlap test seeds [1, 4)" in \
         result.stderr + result.stdout
