@@ -39,8 +39,9 @@ verify: setup
 readme: setup
 	$(BIN)/python pipeline/readme.py
 
+# The tests on two workers (pytest-xdist): the tests that read the tiny pipeline share one, which builds it once.
 test: setup
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest -n 2 --dist loadgroup --durations=20
 
 bench: setup
 	$(BIN)/python benchmarks/sim_speed.py

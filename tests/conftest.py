@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,18 @@ from guidewire.geometry import Arch, build_arch
 from helpers import ROOT, TINY, dvc, make_project
 
 VARIANT_SEEDS = (0, 1, 2, 3, 4)
+
+# Ray runs its tasks at nice 15 by default: beside a second test worker they would get a sliver of a core.
+os.environ.setdefault("RAY_worker_niceness", "0")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Groups for pytest-xdist's ``--dist loadgroup`` (``make test``): every test that reads the tiny pipeline
+    runs on one worker, which builds it once; the others go module by module, so each module's fixtures are
+    built once too."""
+    for item in items:
+        group = "tiny_pipeline" if "tiny_pipeline" in item.fixturenames else item.module.__name__
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(scope="session")
