@@ -39,9 +39,10 @@ verify: setup
 readme: setup
 	$(BIN)/python pipeline/readme.py
 
-# The tests on two workers (pytest-xdist): the tests that read the tiny pipeline share one, which builds it once.
+# The tests on two workers (pytest-xdist, groups and order in tests/conftest.py): the tests that read the tiny
+# pipeline in two groups, each built once by its worker, the other tests module by module.
 test: setup
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest -n 2 --dist loadgroup --durations=20
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest -n 2 --dist loadgroup --no-loadscope-reorder --durations=20
 
 bench: setup
 	$(BIN)/python benchmarks/sim_speed.py

@@ -17,13 +17,31 @@ VARIANT_SEEDS = (0, 1, 2, 3, 4)
 os.environ.setdefault("RAY_worker_niceness", "0")
 
 
+# Tests that read the tiny pipeline, in two groups: each group's worker builds the pipeline once.
+TINY_STUDY_MODULES = ("test_generalisation_pipeline", "test_sweep")
+
+
+def _xdist_group(item: pytest.Item) -> str:
+    if "tiny_pipeline" in item.fixturenames:
+        return "tiny_pipeline:studies" if item.path.stem in TINY_STUDY_MODULES else "tiny_pipeline:main"
+    return str(item.path)  # a module's fixtures are built once
+
+
+def _start_rank(item: pytest.Item) -> int:
+    """The longest groups first, so that no long one is left for the end: the two tiny-pipeline groups, then
+    the pipeline tests at the top of tests/ (DVC stages), then the parts' own tests."""
+    group = _xdist_group(item)
+    if group.startswith("tiny_pipeline"):
+        return 0 if group.endswith("studies") else 1
+    return 2 if Path(item.path).parent.name == "tests" else 3
+
+
+@pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Groups for pytest-xdist's ``--dist loadgroup`` (``make test``): every test that reads the tiny pipeline
-    runs on one worker, which builds it once; the others go module by module, so each module's fixtures are
-    built once too."""
+    """Groups and order for pytest-xdist's ``--dist loadgroup --no-loadscope-reorder`` (``make test``)."""
     for item in items:
-        group = "tiny_pipeline" if "tiny_pipeline" in item.fixturenames else item.module.__name__
-        item.add_marker(pytest.mark.xdist_group(group))
+        item.add_marker(pytest.mark.xdist_group(_xdist_group(item)))
+    items.sort(key=_start_rank)
 
 
 @pytest.fixture(scope="session")
