@@ -39,8 +39,9 @@ sac:
   gradient_steps: 1
   n_step_returns: 3
   fused_adam: true
+  demonstration_fraction: 0.5
 train:
-  total_steps: 100000
+  total_steps: 50000
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000
