@@ -27,13 +27,14 @@ def _xdist_group(item: pytest.Item) -> str:
     return str(item.path)  # a module's fixtures are built once
 
 
+# Where each tiny-pipeline group starts; the other tests follow (rank 2 and 3).
+TINY_GROUP_RANKS = {"tiny_pipeline:studies": 0, "tiny_pipeline:main": 1}
+
+
 def _start_rank(item: pytest.Item) -> int:
     """The longest groups first, so that no long one is left for the end: the two tiny-pipeline groups, then
     the pipeline tests at the top of tests/ (DVC stages), then the parts' own tests."""
-    group = _xdist_group(item)
-    if group.startswith("tiny_pipeline"):
-        return 0 if group.endswith("studies") else 1
-    return 2 if Path(item.path).parent.name == "tests" else 3
+    return TINY_GROUP_RANKS.get(_xdist_group(item), 2 if item.path.parent.name == "tests" else 3)
 
 
 @pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
