@@ -1,5 +1,5 @@
 controller: baseline
-run_key: 4998edac5ec10e64
+run_key: 6912a205e49854bd
 params:
   seed: 0
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 50000
+    total_steps: 100000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

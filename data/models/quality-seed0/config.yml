@@ -1,5 +1,5 @@
 controller: quality
-run_key: 281d1d96f4cadcad
+run_key: c486c3ede4a510f5
 params:
   seed: 0
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 50000
+    total_steps: 100000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

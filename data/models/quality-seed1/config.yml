@@ -1,5 +1,5 @@
 controller: quality
-run_key: 0592b5c52774df5c
+run_key: 82017cb90efb199b
 params:
   seed: 1
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 50000
+    total_steps: 100000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

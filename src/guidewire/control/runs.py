@@ -93,8 +93,9 @@ def connect_engine() -> None:
         ray.init(address=os.environ["RAY_ADDRESS"], **common)
     else:
         # Runs exchange only small dicts through Ray: a small object store fits any /dev/shm.
-        ray.init(num_cpus=len(os.sched_getaffinity(0)), object_store_memory=LOCAL_OBJECT_STORE_BYTES,
-                 include_dashboard=False, **common)
+        # address="local": always a new instance, never the cluster of this machine's last `ray start`.
+        ray.init(address="local", num_cpus=len(os.sched_getaffinity(0)),
+                 object_store_memory=LOCAL_OBJECT_STORE_BYTES, include_dashboard=False, **common)
 
 
 def _train_task(spec: dict[str, Any]) -> dict[str, Any]:

@@ -37,6 +37,7 @@ import torch
 import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
@@ -85,6 +86,8 @@ class DemonstrationWarmup:
     """
 
     demonstration_fraction: float = 0.0
+    _warmup_episode: int = -1  # the warm-up episode under way; per process (not saved), as the docstring says
+    _demonstrator: HeuristicController | None = None  # drives the episode under way, or None (random)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_demonstrator", "_warmup_episode"]
@@ -94,11 +97,11 @@ class DemonstrationWarmup:
             return super()._sample_action(learning_starts, action_noise, n_envs)
         env = self.env.envs[0].unwrapped
         if env.sim.sim_time_s == 0.0:  # a new episode: demonstrate it or not
-            k = getattr(self, "_warmup_episode", -1) + 1
+            k = self._warmup_episode + 1
             f = self.demonstration_fraction
             self._warmup_episode = k
             self._demonstrator = HeuristicController(env) if math.floor((k + 1) * f) > math.floor(k * f) else None
-        if getattr(self, "_demonstrator", None) is None:
+        if self._demonstrator is None:
             return super()._sample_action(learning_starts, action_noise, n_envs)
         action = self._demonstrator.act()[None, :]  # the action space is [-1, 1]^2: no rescaling
         return action, action
@@ -309,6 +312,8 @@ class TrainingRun:
         model = self._resume(env) if resumable else make_sac(env, self.params, self.params.seed)
         self._segment_start, self._resumed_step = time.perf_counter(), model.num_timesteps
         remaining = self.params.train.total_steps - model.num_timesteps
+        # No output formats: SB3's default logger would make an empty /tmp/SB3-<date> folder per learn().
+        model.set_logger(Logger(folder=None, output_formats=[]))
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=EvalCheckpointCallback(self),
                         reset_num_timesteps=False, progress_bar=False)

@@ -78,11 +78,13 @@ def _chunk_runner(factory: EnvAndPolicy, workers: int, chunks: int) -> Iterator[
     import torch
 
     threads = torch.get_num_threads()
-    _init_worker(factory)
     try:
+        _init_worker(factory)  # inside the try: a factory that fails still gets the thread count back
         yield lambda tasks: map(_run_chunk, tasks)
     finally:
-        _worker.pop("env").close()
+        env = _worker.pop("env", None)
+        if env is not None:
+            env.close()
         _worker.clear()
         torch.set_num_threads(threads)
 
