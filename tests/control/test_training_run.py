@@ -38,6 +38,4 @@ def test_a_run_leaves_no_logger_folder_in_the_temporary_directory(tmp_path: Path
 
 
 def _checkpointed_rows(workdir: Path) -> list[dict]:
-    import json
-
     return json.loads((workdir / "checkpoint" / "state.json").read_text())["rows"]
