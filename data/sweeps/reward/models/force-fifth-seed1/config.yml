@@ -1,5 +1,5 @@
 controller: force-fifth
-run_key: 0442ba0f8752174c
+run_key: 7ea244b729c0e60c
 params:
   seed: 1
   geometry:
@@ -91,6 +91,12 @@ params:
       target: 1.0
       force_per_uN: -9.86e-08
       valve: -0.1
+    no-valve:
+      step: -0.005
+      pathlength_per_mm: -0.001
+      target: 1.0
+      force_per_uN: -4.93e-07
+      valve: 0.0
   sac:
     algorithm: sac
     net_arch:
@@ -107,6 +113,7 @@ params:
     gradient_steps: 1
     n_step_returns: 3
     fused_adam: true
+    demonstration_fraction: 0.5
   train:
     total_steps: 100000
     eval_freq: 10000

@@ -1,5 +1,5 @@
 controller: no-valve
-run_key: d46e425728b21f2d
+run_key: bacc922eada56c86
 params:
   seed: 0
   geometry:
@@ -113,6 +113,7 @@ params:
     gradient_steps: 1
     n_step_returns: 3
     fused_adam: true
+    demonstration_fraction: 0.5
   train:
     total_steps: 100000
     eval_freq: 10000

@@ -1,5 +1,5 @@
 controller: no-valve
-run_key: 3d2229c06619de52
+run_key: 95f0716e0afb8dc3
 params:
   seed: 1
   geometry:
@@ -113,6 +113,7 @@ params:
     gradient_steps: 1
     n_step_returns: 3
     fused_adam: true
+    demonstration_fraction: 0.5
   train:
     total_steps: 100000
     eval_freq: 10000
