@@ -15,7 +15,8 @@ from guidewire.config import ConfigError, Params, load_params, parse_params, to_
 from guidewire.control.runs import run_key
 from guidewire.geometry import Arch
 from guidewire.sweeps.config import SweepConfig, derive_params, load_sweep
-from guidewire.sweeps.tradeoff import success_by_vessel, tradeoff_csv, tradeoff_rows, tradeoff_summary
+from guidewire.sweeps.tradeoff import (success_axis_limits, success_by_vessel, tradeoff_csv, tradeoff_rows,
+                                      tradeoff_summary)
 from helpers import ROOT, dvc
 from synthetic_logs import Episode, write_log
 
@@ -156,6 +157,18 @@ def test_tradeoff_rows_summary_and_csv_from_hand_made_criteria(params: Params, a
                        "success_lcca,success_lsa"
     assert lines[3] == "force-half,point,0,-2.5e-07,-0.1,0.900000,1.000000,8.000000,5.000000,,0.000000,,," \
                        "1.000000"
+
+
+
+@pytest.mark.parametrize("lowest, limits", [(0.993, (99.05, 100.08)), (0.5, (37.5, 104.0)), (0.0, (0.0, 108.0)),
+                                            (1.0, (99.75, 100.08))])
+def test_the_success_axis_follows_the_runs(lowest: float, limits: tuple[float, float]):
+    """Points that all succeed nearly always stand apart (the axis is not 0-100% whatever the data),
+    every run is inside the axis, and it never goes below 0%."""
+    summary = {"a": {"success_rate_seeds": [1.0, lowest]}, "b": {"success_rate_seeds": [max(lowest, 0.999)]}}
+    low, high = success_axis_limits(summary)
+    assert (low, high) == pytest.approx(limits)
+    assert low <= 100 * lowest and high > 100.0 and (low < 100 * lowest or low == 0.0)
 
 
 def test_tradeoff_names_the_missing_log_or_run(params: Params, arch: Arch, tmp_path: Path):

@@ -109,7 +109,7 @@ def tradeoff_csv(rows: list[dict[str, Any]]) -> str:
 
 
 def _label(name: str, entry: dict[str, Any]) -> str:
-    return f"{name}: force {entry['force_per_uN']:.3g}/µN, valve {entry['valve']:g}"
+    return f"{name}\nforce {entry['force_per_uN']:.3g}/µN, valve {entry['valve']:g}"
 
 
 def _branches(entry: dict[str, Any]) -> list[str]:
@@ -119,52 +119,85 @@ def _branches(entry: dict[str, Any]) -> list[str]:
     return [v for v in BRANCH_ORDER if v in vessels] + [v for v in vessels if v not in BRANCH_ORDER]
 
 
-def _draw_by_vessel(ax: Any, summary: dict[str, Any], colours: dict[str, Any]) -> None:
-    """Grouped bars: each point's success (mean over seeds) by target branch, nearest branch first."""
+SEED_MARKERS = ("o", "^", "s", "D", "v", "P", "X", "*")
+"""Markers of the training seeds (in seed order), the same in every panel, so that a seed's runs can be
+followed from point to point."""
+
+
+def _seed_markers(summary: dict[str, Any]) -> dict[int, str]:
+    seeds = sorted({seed for entry in summary.values() for seed in entry["seeds"]})
+    return {seed: SEED_MARKERS[i % len(SEED_MARKERS)] for i, seed in enumerate(seeds)}
+
+
+def _draw_dots(ax: Any, summary: dict[str, Any], key: str, scale: float, colours: dict[str, Any]) -> None:
+    """One row per point: a marker per training seed and a bar at the mean over seeds of ``key``."""
+    markers = _seed_markers(summary)
+    for row, (name, entry) in enumerate(summary.items()):
+        for seed, value in zip(entry["seeds"], entry[f"{key}_seeds"]):
+            ax.scatter([scale * value], [row], s=36, color=colours[name], edgecolor="black", linewidth=0.5,
+                       marker=markers[seed], zorder=3)
+        ax.plot([scale * entry[key]] * 2, [row - 0.32, row + 0.32], color="black", linewidth=2, zorder=4)
+    ax.grid(alpha=0.3, axis="x")
+
+
+def success_axis_limits(summary: dict[str, Any]) -> tuple[float, float]:
+    """The success axis [%]: from a little below the lowest run to 100, so that points that all
+    succeed nearly always still stand apart; never below 0."""
+    lowest = min(min(entry["success_rate_seeds"]) for entry in summary.values())
+    span = max(100.0 * (1.0 - lowest), 1.0)
+    return max(0.0, 100.0 * lowest - 0.25 * span), 100.0 + 0.08 * span
+
+
+def _draw_by_vessel(ax: Any, summary: dict[str, Any]) -> None:
+    """Each point's success (mean over seeds) by target branch, nearest branch first: a grid of
+    numbers, shaded from 80% (or the lowest value, if lower) to 100%, so that a shade marks a real gap."""
     order = _branches(next(iter(summary.values())))
-    width = 0.8 / len(summary)
-    for i, (name, entry) in enumerate(summary.items()):
-        x = np.arange(len(order)) + (i - (len(summary) - 1) / 2) * width
-        heights = [100 * entry[f"success_{v}"] if entry[f"success_{v}"] is not None else 0.0 for v in order]
-        ax.bar(x, heights, width=width, color=colours[name], label=name)
+    grid = np.array([[np.nan if entry[f"success_{v}"] is None else 100 * entry[f"success_{v}"] for v in order]
+                     for entry in summary.values()])
+    low = min(float(np.nanmin(grid)), 80.0) if np.isfinite(grid).any() else 0.0
+    ax.imshow(grid, cmap="RdYlGn", vmin=low, vmax=100.0, aspect="auto", alpha=0.55)
+    for (row, col), value in np.ndenumerate(grid):
+        ax.text(col, row, "n/a" if np.isnan(value) else f"{value:.1f}", ha="center", va="center", fontsize=8)
     ax.set_xticks(np.arange(len(order)), [v.upper() for v in order])
-    ax.set_xlabel("branch of the target (nearest to the insertion first)")
-    ax.grid(alpha=0.3, axis="y")
+    ax.set_xlabel("success [%] by target branch\n(nearest to the insertion first)")
 
 
 def plot_tradeoff(rows: list[dict[str, Any]], path: str | Path, title: str) -> None:
-    """Success against mean and against max contact force: a small dot per run, a large one per point's
-    mean over seeds, named beside it and in the legend with its penalty weights."""
+    """One row per point (references first): its success, mean and max contact force on the final
+    episodes, a marker per training seed and a bar at the mean over seeds, and its success by target
+    branch. Rows never overlap whatever the values, and the success axis follows the data."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     from guidewire.reports.figures import PNG_METADATA
 
     summary = tradeoff_summary(rows)
     colours = {name: plt.get_cmap("tab10")(i % 10) for i, name in enumerate(summary)}
-    fig, axes = plt.subplots(1, 3, figsize=(16.5, 4.8), sharey=True,
-                             gridspec_kw={"width_ratios": [1, 1, 1.1]})
-    for ax, force in zip(axes, ("mean_contact_force_mN", "max_contact_force_mN")):
-        for name, entry in summary.items():
-            colour, marker = colours[name], "s" if entry["kind"] == "reference" else "o"
-            ax.scatter(entry[f"{force}_seeds"], [100 * v for v in entry["success_rate_seeds"]], s=20,
-                       color=colour, marker=marker, alpha=0.5, zorder=2)
-            ax.scatter([entry[force]], [100 * entry["success_rate"]], s=95, color=colour, marker=marker,
-                       edgecolor="black", zorder=3, label=_label(name, entry))
-            ax.annotate(name, (entry[force], 100 * entry["success_rate"]), textcoords="offset points",
-                        xytext=(7, 4), fontsize=8)
-        ax.set_xlabel(("mean" if force.startswith("mean") else "max") + " contact force per episode [mN]")
+    fig, axes = plt.subplots(1, 4, figsize=(16.5, 1.6 + 0.62 * len(summary)), sharey=True,
+                             gridspec_kw={"width_ratios": [1, 1, 1, 1.1]})
+    panels = (("success_rate", 100.0, "success on the final episodes [%]"),
+              ("mean_contact_force_mN", 1.0, "mean contact force per episode [mN]"),
+              ("max_contact_force_mN", 1.0, "max contact force per episode [mN]"))
+    for ax, (key, scale, label) in zip(axes, panels):
+        _draw_dots(ax, summary, key, scale, colours)
+        ax.set_xlabel(label)
+    axes[0].set_xlim(*success_axis_limits(summary))
+    for ax in axes[1:3]:
         ax.set_xlim(left=0)
-        ax.grid(alpha=0.3)
-    _draw_by_vessel(axes[2], summary, colours)
-    axes[0].set_ylabel("success rate on the final episodes [%]")
-    axes[0].set_ylim(0, 103)
-    axes[1].legend(fontsize=7, loc="lower right", title="large: mean over seeds; small: one seed; "
-                   "squares: main pipeline", title_fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    _draw_by_vessel(axes[3], summary)
+    axes[0].set_yticks(np.arange(len(summary)), [_label(n, e) for n, e in summary.items()], fontsize=8)
+    axes[0].set_ylim(len(summary) - 0.5, -0.5)
+    for tick, (name, entry) in zip(axes[0].get_yticklabels(), summary.items()):
+        tick.set_fontweight("bold" if entry["kind"] == "reference" else "normal")
+    handles = [Line2D([], [], linestyle="", marker=marker, color="grey", markeredgecolor="black",
+                      label=f"training seed {seed}") for seed, marker in _seed_markers(summary).items()]
+    handles.append(Line2D([], [], color="black", linewidth=2, label="mean over seeds"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.suptitle(title + " (bold: main pipeline)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=130, metadata=PNG_METADATA)
     plt.close(fig)
 
