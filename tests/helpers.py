@@ -20,6 +20,20 @@ TINY = {
 }
 """Params small enough that the whole pipeline runs in about a minute."""
 
+SMALL_SAC = {"net_arch": [16], "batch_size": 16, "buffer_size": 2000, "learning_starts": 100}
+"""SAC settings for training in the test process: a few hundred steps in seconds."""
+
+
+def small_params(sac: dict | None = None, train: dict | None = None):
+    """params.yaml with :data:`SMALL_SAC`, then ``sac`` and ``train`` updated into their sections."""
+    from guidewire.config import parse_params
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    raw["sac"].update({**SMALL_SAC, **(sac or {})})
+    raw["train"].update(train or {})
+    return parse_params(raw, "test params")
+
+
 PIPELINE_FILES = ("dvc.yaml", "params.yaml", ".gitignore", "pipeline", "src", "sweeps", "generalisation")
 
 

@@ -2,27 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-import yaml
 
-from guidewire.config import ConfigError, parse_params
+from guidewire.config import ConfigError
 from guidewire.control.training import make_sac, make_training_env, training_class
 from guidewire.env.heuristic import HeuristicController
 from guidewire.geometry import build_arch
+from helpers import small_params
 
-ROOT = Path(__file__).resolve().parents[2]
 WARMUP_STEPS = 500
 SEED = 3
 
 
 def _params(fraction: float):
-    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
-    raw["sac"].update({"net_arch": [16], "batch_size": 16, "buffer_size": 2000, "learning_starts": WARMUP_STEPS,
-                       "demonstration_fraction": fraction})
-    return parse_params(raw, "test params")
+    return small_params(sac={"learning_starts": WARMUP_STEPS, "demonstration_fraction": fraction})
 
 
 def _warmup_episodes(fraction: float, controller: str = "quality"):

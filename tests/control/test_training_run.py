@@ -6,20 +6,9 @@ import json
 import tempfile
 from pathlib import Path
 
-import yaml
-
-from guidewire.config import parse_params
 from guidewire.control.training import TrainingRun
 from guidewire.geometry import build_arch
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _tiny_params():
-    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
-    raw["sac"].update({"net_arch": [16], "batch_size": 16, "buffer_size": 2000, "learning_starts": 100})
-    raw["train"].update({"total_steps": 300, "eval_freq": 150, "eval_episodes": 1})
-    return parse_params(raw, "test params")
+from helpers import small_params
 
 
 def test_a_run_leaves_no_logger_folder_in_the_temporary_directory(tmp_path: Path, monkeypatch):
@@ -29,7 +18,7 @@ def test_a_run_leaves_no_logger_folder_in_the_temporary_directory(tmp_path: Path
     temp = tmp_path / "temp"
     temp.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(temp))
-    params = _tiny_params()
+    params = small_params(train={"total_steps": 300, "eval_freq": 150, "eval_episodes": 1})
     workdir = tmp_path / "run"
     metrics = TrainingRun(params, "baseline", build_arch(params.geometry), workdir, key="test").train()
     assert [row["step"] for row in _checkpointed_rows(workdir)] == [150, 300]
