@@ -1,11 +1,13 @@
-"""Does a history of observations help a generalist? Trains one generalist of the study with the last ``k``
-tracking observations stacked (gymnasium's FrameStackObservation, flattened: 16 k values) on the training
-arches, the checkpoint-selection evaluation on the selection arches exactly as the study's runs, and
-prints one JSON object: the selection curve beside the committed run's curve of the same generalist
-(``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation episodes. A
-benchmark, not a stage: its run directory is a throwaway one.
+"""Does a history of observations, or a wider network, help a generalist? Trains one generalist of the
+study with the last ``k`` tracking observations stacked (gymnasium's FrameStackObservation, flattened: 16 k
+values; ``--history 1``: the study's own observation) and optionally other hidden layers (``--net-arch``) on
+the training arches, the checkpoint-selection evaluation on the selection arches exactly as the study's
+runs, and prints one JSON object: the selection curve beside the committed run's curve of the same
+generalist (``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation
+episodes. A benchmark, not a stage: its run directory is a throwaway one.
 
     .venv/bin/python benchmarks/generalist_history.py --name generalist_baseline --history 4 --steps 120000
+    .venv/bin/python benchmarks/generalist_history.py --history 1 --net-arch 256 256 --steps 120000
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ class HistoryRun(GeneralistRun):
     history = 4
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
-        return FlattenObservation(FrameStackObservation(super().env(arches, cycle=cycle), self.history))
+        env = super().env(arches, cycle=cycle)
+        return env if self.history == 1 else FlattenObservation(FrameStackObservation(env, self.history))
 
 
 def committed_curve(name: str) -> dict[int, float]:
@@ -48,10 +51,14 @@ def main() -> None:
     parser.add_argument("--name", default="generalist_baseline")
     parser.add_argument("--history", type=int, default=4)
     parser.add_argument("--steps", type=int, default=120000)
+    parser.add_argument("--net-arch", type=int, nargs="+", default=None, help="hidden layers (default: params.yaml's)")
+    parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
     study = study.model_copy(update={"generalists": study.generalists.model_copy(update={"total_steps": args.steps})})
     params = generalist_params(load_params(args.params), study)
+    if args.net_arch:
+        params = params.model_copy(update={"sac": params.sac.model_copy(update={"net_arch": args.net_arch})})
     training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
                            for s in ("training", "selection"))
     HistoryRun.history = args.history
@@ -62,14 +69,18 @@ def main() -> None:
         metrics = run.train()
         rows = run.rows
     committed = committed_curve(args.name)
-    print(json.dumps({
-        "name": args.name, "history": args.history, "steps": args.steps,
+    text = json.dumps({
+        "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
         "observation_size": 16 * args.history,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
         "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],
         "wall_s": round(time.perf_counter() - start, 1),
-    }))
+    })
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    print(text)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 controller: baseline
-run_key: bdd5286fe40a0b8f
+run_key: e6fdbb8394042524
 params:
   seed: 0
   geometry:
@@ -107,6 +107,7 @@ params:
     gradient_steps: 1
     n_step_returns: 3
     fused_adam: true
+    demonstration_fraction: 0.5
   train:
     total_steps: 200000
     eval_freq: 20000

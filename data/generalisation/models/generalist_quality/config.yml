@@ -1,5 +1,5 @@
 controller: quality
-run_key: 0e9af6fe2685ea81
+run_key: 7e10dd61d977594b
 params:
   seed: 0
   geometry:
@@ -107,6 +107,7 @@ params:
     gradient_steps: 1
     n_step_returns: 3
     fused_adam: true
+    demonstration_fraction: 0.5
   train:
     total_steps: 200000
     eval_freq: 20000
