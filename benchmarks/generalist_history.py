@@ -13,14 +13,14 @@ episodes. A benchmark, not a stage: its run directory is a throwaway one.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import tempfile
 import time
 from pathlib import Path
 
 import gymnasium as gym
 from gymnasium.wrappers import FlattenObservation, FrameStackObservation
+
+from _generalists import committed_curve, report
 
 from guidewire.config import load_params
 from guidewire.family.config import load_study
@@ -36,11 +36,6 @@ class HistoryRun(GeneralistRun):
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
         env = super().env(arches, cycle=cycle)
         return env if self.history == 1 else FlattenObservation(FrameStackObservation(env, self.history))
-
-
-def committed_curve(name: str) -> dict[int, float]:
-    with open(Path("reports/generalisation/curves") / f"{name}.csv") as f:
-        return {int(r["step"]): float(r["success_rate"]) for r in csv.DictReader(f)}
 
 
 def main() -> None:
@@ -69,18 +64,15 @@ def main() -> None:
         metrics = run.train()
         rows = run.rows
     committed = committed_curve(args.name)
-    text = json.dumps({
+    result = {
         "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
         "observation_size": 16 * args.history,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
         "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],
         "wall_s": round(time.perf_counter() - start, 1),
-    })
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    print(text)
+    }
+    report(result, args.out)
 
 
 if __name__ == "__main__":

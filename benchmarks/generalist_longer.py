@@ -15,22 +15,18 @@ are never read. A benchmark, not a stage.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+from _generalists import committed_curve, report
+
 from guidewire.config import ConfigError, load_params
 from guidewire.family.config import load_study
 from guidewire.family.training import GeneralistRun, arch_files, check_no_test_arch, generalist_params
 from guidewire.geometry import load_arch
-
-
-def committed_curve(name: str) -> dict[int, float]:
-    with open(Path("reports/generalisation/curves") / f"{name}.csv") as f:
-        return {int(r["step"]): round(float(r["success_rate"]), 3) for r in csv.DictReader(f)}
 
 
 def main() -> None:
@@ -74,11 +70,7 @@ def main() -> None:
         "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],
         "continuation_wall_s": round(time.perf_counter() - start, 1),
     }
-    text = json.dumps(result)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    print(text)
+    report(result, args.out)
 
 
 if __name__ == "__main__":
