@@ -99,3 +99,20 @@ def test_closest_distance_against_brute_force(arch, params):
     np.testing.assert_allclose(ours, exact, atol=1e-9)
     assert np.all(ours <= brute + 1e-12)
     assert np.max(brute - ours) < params.geometry.spacing_mm / 2
+
+
+def test_one_point_gives_the_same_bits_as_a_batch(arch, graph):
+    """The env's one-point query takes a scalar path: it must agree bit for bit with the batch path, on
+    random points, points near the samples, the samples themselves and the ends of edges."""
+    rng = np.random.default_rng(11)
+    for g in (arch.centerlines, graph):
+        samples = g.samples_mm
+        lo, hi = samples.min(axis=0) - 10.0, samples.max(axis=0) + 10.0
+        q = np.concatenate([rng.uniform(lo, hi, size=(1500, 2)), samples[::7] + rng.normal(0, 0.2, samples[::7].shape),
+                            samples[::13], g.node_points])
+        batch = g.closest(q)
+        for i, point in enumerate(q):
+            one = g.closest(point)
+            assert one.edge.shape == (1,) and one.point_mm.shape == (1, 2)
+            assert (one.edge[0], one.s_mm[0], one.distance_mm[0]) == (batch.edge[i], batch.s_mm[i], batch.distance_mm[i])
+            assert one.point_mm[0].tolist() == batch.point_mm[i].tolist()

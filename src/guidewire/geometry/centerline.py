@@ -15,6 +15,7 @@ the nearest sample, so the distance is exact up to the polyline itself.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,10 @@ class CenterlineGraph:
         first = np.cumsum([0] + [len(e.points) for e in self.edges])
         self._first, self._last = first[:-1], first[1:] - 1
         self._tree = cKDTree(self._samples)
+        # Plain lists for the one-point query: indexing them is far cheaper than indexing arrays.
+        self._sample_list, self._sample_s_list = self._samples.tolist(), self._sample_s.tolist()
+        self._sample_bounds = np.stack([self._sample_edge, self._first[self._sample_edge],
+                                        self._last[self._sample_edge]], axis=1).tolist()  # edge, its first, last sample
         self._node_distance = self._all_pairs_node_distance()
 
     # ---------------------------------------------------------------- construction helpers
@@ -114,6 +119,8 @@ class CenterlineGraph:
     def closest(self, points: np.ndarray) -> ClosestPoints:
         """Closest centerline point to each of ``points`` ((2,) or (K, 2) [mm])."""
         q = np.atleast_2d(np.asarray(points, dtype=float))
+        if len(q) == 1:
+            return self._closest_one(float(q[0, 0]), float(q[0, 1]))
         _, nearest = self._tree.query(q)
         edge = self._sample_edge[nearest]
         last_sample = len(self._samples) - 1
@@ -135,6 +142,32 @@ class CenterlineGraph:
         point = self._samples[best_a] + best_t[:, None] * seg
         s = self._sample_s[best_a] + best_t * np.linalg.norm(seg, axis=1)
         return ClosestPoints(edge, s, point, best_d)
+
+    def _closest_one(self, x: float, y: float) -> ClosestPoints:
+        """:meth:`closest` of one point in scalar arithmetic: the same operations in the same order (so
+        the same bits, tested), without the cost of some forty array operations on arrays of one.
+        The env asks this once per step."""
+        nearest = int(self._tree.query((x, y))[1])
+        edge, first, last = self._sample_bounds[nearest]
+        samples = self._sample_list
+        px, py = samples[nearest]
+        dx, dy = px - x, py - y
+        best_d, best_a, best_t = math.sqrt(dx * dx + dy * dy), nearest, 0.0
+        for a in (nearest - 1, nearest):  # the segments before and after the nearest sample, in its edge
+            if not (first <= a and a + 1 <= last):
+                continue
+            (ax, ay), (bx, by) = samples[a], samples[a + 1]
+            sx, sy = bx - ax, by - ay
+            t = min(max(((x - ax) * sx + (y - ay) * sy) / max(sx * sx + sy * sy, 1e-300), 0.0), 1.0)
+            dx, dy = ax + t * sx - x, ay + t * sy - y
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < best_d:
+                best_d, best_a, best_t = d, a, t
+        (ax, ay), (bx, by) = samples[best_a], samples[min(best_a + 1, len(samples) - 1)]
+        sx, sy = bx - ax, by - ay
+        s = self._sample_s_list[best_a] + best_t * math.sqrt(sx * sx + sy * sy)
+        return ClosestPoints(np.array([edge]), np.array([s]), np.array([[ax + best_t * sx, ay + best_t * sy]]),
+                             np.array([best_d]))
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Distance [mm] from each point to the closest centerline point."""

@@ -47,6 +47,12 @@ FIT_SHRINK = 0.8
 FIT_MARGIN_MM = 0.6
 """Clearance that the initial wire keeps from the walls (wire radius plus a little) [mm]."""
 
+# The setters of the properties set every substep, called directly: ``body.position = p`` first runs
+# pymunk's typing mixin ``__setattr__`` (a Python frame that only forwards), a tenth of a substep's cost.
+_set_position = pymunk.Body.position.fset
+_set_velocity = pymunk.Body.velocity.fset
+_set_rest_angle = pymunk.DampedRotarySpring.rest_angle.fset
+
 
 @dataclass(frozen=True)
 class StepResult:
@@ -210,6 +216,7 @@ class WireSim:
         """Why the sim failed ('' while it has not): the reason behind ``StepResult.sim_error``."""
         self._contacts = ContactRecorder()
         self._wire_points: np.ndarray | None = None
+        self._ends: np.ndarray | None = None
         self._add_pusher()
         self._lay_initial_wire()
 
@@ -221,7 +228,7 @@ class WireSim:
         if not (math.isfinite(v) and math.isfinite(w)):
             v, w = 0.0, 0.0
         dt = cfg.control_dt_s / cfg.substeps
-        self._wire_points = None
+        self._wire_points = self._ends = None
         self._contacts.start_step()
         if not self._failed:
             try:
@@ -229,6 +236,7 @@ class WireSim:
                     self._substep(v, w, dt)
             except (ValueError, ArithmeticError, AssertionError) as exc:
                 self.failure = f"pymunk raised {type(exc).__name__}"
+            self._ends = None  # the substeps moved the elements (and may have added or removed some)
             self.failure = self.failure or self._failure()
             self._failed = bool(self.failure)
         return self._result()
@@ -388,7 +396,7 @@ class WireSim:
     def _place_pusher(self) -> float:
         """Put the pusher on the axis level with the base end (so the drive is a pure velocity servo)."""
         offset = self._base_offset_mm()
-        self._pusher.position = (self._ip[0] + offset * self._axis_xy[0], self._ip[1] + offset * self._axis_xy[1])
+        _set_position(self._pusher, (self._ip[0] + offset * self._axis_xy[0], self._ip[1] + offset * self._axis_xy[1]))
         return offset
 
     def _manage_elements(self, offset_mm: float) -> float:
@@ -415,12 +423,12 @@ class WireSim:
     def _substep(self, v_mm_s: float, w_rad_s: float, dt_s: float) -> None:
         offset = self._manage_elements(self._place_pusher())
         v = self._drive_velocity(v_mm_s, offset)
-        self._pusher.velocity = (float(v * self._axis[0]), float(v * self._axis[1]))
+        _set_velocity(self._pusher, (v * self._axis_xy[0], v * self._axis_xy[1]))
         if w_rad_s != 0.0:
             self._rotation_rad += w_rad_s * dt_s
             cos_rotation, rests = math.cos(self._rotation_rad), self._layout.tip_rest_rad
             for index in range(min(len(self._springs), len(rests))):
-                self._springs[index].rest_angle = rests[index] * cos_rotation * self._bend_scale  # = _rest_angle
+                _set_rest_angle(self._springs[index], rests[index] * cos_rotation * self._bend_scale)  # = _rest_angle
         self._contacts.start_substep()
         self._space.step(dt_s)
         self._contacts.end_substep(dt_s)
@@ -430,16 +438,21 @@ class WireSim:
     # reading back
     # ---------------------------------------------------------------------------------------------
     def _element_ends(self) -> np.ndarray:
-        """(n, 2, 2) per element (tip first): its proximal and distal end [mm]."""
-        pos = np.array([tuple(b.position) for b in self._bodies])
-        ang = np.array([b.angle for b in self._bodies])
-        half = np.asarray(self._lengths_mm)[:, None] / 2 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        return np.stack([pos - half, pos + half], axis=1)
+        """(n, 2, 2) per element (tip first): its proximal and distal end [mm].
+
+        Computed once per state (the failure check, the contact points and ``wire_points`` all read it).
+        """
+        if self._ends is None:
+            pos = np.array([b.position for b in self._bodies], dtype=float)
+            ang = np.array([b.angle for b in self._bodies])
+            half = np.asarray(self._lengths_mm)[:, None] / 2 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+            self._ends = np.stack([pos - half, pos + half], axis=1)
+        return self._ends
 
     def _failure(self) -> str:
         """Why the state is broken ('' if it is not): NaN, an element too fast, a joint escaped the lumen."""
         ends = self._element_ends()
-        vel = np.array([tuple(b.velocity) for b in self._bodies])
+        vel = np.array([b.velocity for b in self._bodies], dtype=float)
         if not (np.isfinite(ends).all() and np.isfinite(vel).all()):
             return "not finite"
         if float(np.max(np.hypot(vel[:, 0], vel[:, 1]))) > self.cfg.max_speed_mm_s:
@@ -464,7 +477,7 @@ class WireSim:
         """(K, 2) for each touching element: the wall point closest to it at the end of the step [mm]."""
         if len(indices) == 0 or self._failed:
             return np.zeros((0, 2))
-        ends = self._element_ends()[indices]
+        ends = self._element_ends()[indices]  # a copy: fancy indexing
         if not np.isfinite(ends).all():
             return np.zeros((0, 2))
         lines = shapely.linestrings(ends)
