@@ -50,7 +50,7 @@ def _heuristic_replay(params, arch, controller: str, n_episodes: int) -> list[np
 
 def test_every_warmup_episode_at_fraction_one_is_the_heuristic_and_reaches_the_target():
     episodes, model, params, arch = _warmup_episodes(1.0)
-    assert type(model).__name__ == "DemonstratedSAC"
+    assert type(model).__name__ == "DemonstratedLeanSAC"
     assert len(episodes) >= 4  # heuristic episodes last about 60 of the 200 allowed steps
     for (actions, _), replayed in zip(episodes, _heuristic_replay(params, arch, "quality", len(episodes))):
         np.testing.assert_array_equal(actions, replayed)
@@ -70,11 +70,11 @@ def test_at_fraction_one_half_every_second_episode_is_demonstrated():
             assert not scripted and len({tuple(a) for a in actions}) == len(actions), k
 
 
-def test_zero_fraction_trains_plain_sac():
+def test_zero_fraction_trains_sac_without_demonstrations():
     params = _params(0.0)
-    assert training_class("sac", 0.0).__name__ == "SAC"
+    assert training_class("sac", 0.0).__name__ == "LeanSAC"
     model = make_sac(make_training_env(params, "baseline", build_arch(params.geometry)), params, seed=SEED)
-    assert type(model).__name__ == "SAC"
+    assert type(model).__name__ == "LeanSAC"
 
 
 def test_a_fraction_outside_zero_to_one_is_refused_by_name():

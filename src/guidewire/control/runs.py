@@ -35,7 +35,7 @@ KEY_SECTIONS = ("seed", "sim", "env", "sac", "train")
 NOT_KEY = {"train": ("seeds", "parallel")}
 """Keys of those sections that say which runs exist and where they run, not what one run computes."""
 TRAINING_CODE = ("__init__.py", "config.py", "rewards.py", "control/__init__.py", "control/training.py",
-                 "control/evaluation.py", "env", "sim", "geometry")
+                 "control/sac_update.py", "control/evaluation.py", "env", "sim", "geometry")
 """The package files and folders a training run's result depends on. The code that schedules runs
 (this module, the worker, the engine) is left out: where and in which order a run ran does not change it."""
 POLL_S = 2.0

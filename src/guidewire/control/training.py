@@ -45,6 +45,7 @@ from tqdm import tqdm
 
 from guidewire.config import Params, to_plain
 from guidewire.control.evaluation import curve_row, run_episodes
+from guidewire.control.sac_update import LeanSACUpdate
 from guidewire.env import AorticArchEnv
 from guidewire.env.heuristic import HeuristicController
 from guidewire.geometry import Arch
@@ -108,8 +109,11 @@ class DemonstrationWarmup:
 
 
 def training_class(algorithm: str, demonstration_fraction: float) -> type[OffPolicyAlgorithm]:
-    """The class a run trains with: ``algorithm_class`` with the heuristic warm-up when it has a share."""
+    """The class a run trains with: ``algorithm_class``, for SAC with the lean update (the same numbers as
+    ``SAC.train``, sooner), and with the heuristic warm-up when it has a share."""
     base = algorithm_class(algorithm)
+    if base is SAC:
+        base = type("LeanSAC", (LeanSACUpdate, SAC), {})
     if demonstration_fraction == 0.0:
         return base
     cls = type(f"Demonstrated{base.__name__}", (DemonstrationWarmup, base), {})
