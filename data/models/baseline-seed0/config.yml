@@ -1,5 +1,5 @@
 controller: baseline
-run_key: 6912a205e49854bd
+run_key: b0ebd3dc5de1112a
 params:
   seed: 0
   geometry:

@@ -1,5 +1,5 @@
 controller: baseline
-run_key: c3ccaa7fcf87c0b4
+run_key: cfd60f1b06e5bba5
 params:
   seed: 1
   geometry:

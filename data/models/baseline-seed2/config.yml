@@ -1,5 +1,5 @@
 controller: baseline
-run_key: 428b1412c7842035
+run_key: a558b5f266ab3ccb
 params:
   seed: 2
   geometry:

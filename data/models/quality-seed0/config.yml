@@ -1,5 +1,5 @@
 controller: quality
-run_key: c486c3ede4a510f5
+run_key: 22cd1b6fba95dcc2
 params:
   seed: 0
   geometry:

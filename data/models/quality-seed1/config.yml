@@ -1,5 +1,5 @@
 controller: quality
-run_key: 82017cb90efb199b
+run_key: 1847318106a7cdf1
 params:
   seed: 1
   geometry:

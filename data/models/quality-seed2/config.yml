@@ -1,5 +1,5 @@
 controller: quality
-run_key: 83af7c93aeae686e
+run_key: 087ee30441e46712
 params:
   seed: 2
   geometry:
