@@ -22,7 +22,7 @@ import torch
 from stable_baselines3 import SAC
 
 import guidewire  # noqa: F401  (pins the MKL / ATen kernels as the pipeline does)
-from guidewire.control.sac_update import LeanSACUpdate
+from guidewire.control.training import training_class
 
 CONFIGURATIONS = (
     {"label": "[255, 255, 255] batch 164 (authors)", "net_arch": [255, 255, 255], "batch_size": 164},
@@ -39,8 +39,8 @@ CONFIGURATIONS = (
 )
 
 
-class LeanSAC(LeanSACUpdate, SAC):
-    """SAC with the pipeline's update."""
+LeanSAC = training_class("sac", 0.0)
+"""SAC with the pipeline's update."""
 
 
 class ShapedNoise(gym.Env):

@@ -28,8 +28,8 @@ class NoisyTask(gym.Env):
         return self._obs(), reward, bool(self.np_random.random() < 0.02), False, {}
 
 
-class LeanSAC(LeanSACUpdate, SAC):
-    pass
+LeanSAC = training_class("sac", 0.0)
+"""The class the pipeline trains SAC with."""
 
 
 def _trained_pair(updates: int, **kwargs) -> tuple[SAC, SAC]:
