@@ -67,7 +67,7 @@ sac:
 # Training budget and periodic evaluation. The paper: 2e6 steps, evaluation every 5e4 on 1000 episodes
 # (README: the paper profile); the default trains both controllers at once, one core each.
 train:
-  total_steps: 100000
+  total_steps: 70000           # every run of the 1e5-step default held >= 95% selection success by 7e4 (README, Results)
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000   # checkpoint-selection episodes: seeds seed+1e6 ...

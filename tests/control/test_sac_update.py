@@ -6,8 +6,8 @@ import pytest
 import torch
 from stable_baselines3 import SAC
 
-from guidewire.control.sac_update import LeanSACUpdate
-from guidewire.control.training import training_class
+from guidewire.control.sac_update import LeanSACUpdate, lean_policy_applies, predict_action
+from guidewire.control.training import mean_action, training_class
 
 
 class NoisyTask(gym.Env):
@@ -79,6 +79,10 @@ def test_the_lean_update_gives_the_same_bits_as_sb3(name):
     start = SAC("MlpPolicy", NoisyTask(), device="cpu", seed=3, **CONFIGURATIONS[name]).policy.state_dict()
     assert _max_difference(start, lean_params) > 1e-3
     assert reference._n_updates == lean._n_updates
+    # the 200 stochastic rollout actions of learn() are the same too (lean predict)
+    stored = reference.replay_buffer.pos
+    assert stored == 300 and np.array_equal(reference.replay_buffer.actions[:stored], lean.replay_buffer.actions[:stored])
+    assert np.abs(lean.replay_buffer.actions[100:stored]).max() > 0.1
 
 
 def test_the_critics_learn_again_after_the_actor_update():
@@ -89,7 +93,7 @@ def test_the_critics_learn_again_after_the_actor_update():
 
 def test_state_dependent_exploration_falls_back_to_sb3():
     reference, lean = _trained_pair(5, use_sde=True, policy_kwargs={"net_arch": [16]})
-    assert not lean._lean_update_applies()
+    assert not lean._lean_state()[0]
     assert _max_difference(reference.policy.state_dict(), lean.policy.state_dict()) == 0.0
 
 
@@ -97,3 +101,47 @@ def test_training_runs_use_the_lean_update_for_sac_only():
     assert issubclass(training_class("sac", 0.0), LeanSACUpdate)
     assert issubclass(training_class("sac", 0.5), LeanSACUpdate)
     assert not issubclass(training_class("crossq", 0.0), LeanSACUpdate)
+
+
+@pytest.mark.parametrize("deterministic", [True, False])
+@pytest.mark.parametrize("batch", [None, 1, 5])
+def test_lean_actions_equal_sb3_predict_bit_for_bit(deterministic, batch):
+    _, model = _trained_pair(5, **CONFIGURATIONS["default"])
+    policy = model.policy
+    assert lean_policy_applies(policy)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        obs = rng.uniform(-1, 1, (8,) if batch is None else (batch, 8)).astype(np.float32)
+        torch.manual_seed(7)
+        expected = policy.predict(obs, deterministic=deterministic)[0]
+        after_sb3 = torch.get_rng_state()
+        torch.manual_seed(7)
+        actual = predict_action(policy, obs, deterministic)
+        assert actual.shape == expected.shape == ((2,) if batch is None else (batch, 2))
+        assert actual.dtype == expected.dtype and np.array_equal(actual, expected)
+        assert torch.equal(torch.get_rng_state(), after_sb3)  # the same number of draws
+        torch.manual_seed(7)
+        assert np.array_equal(model.predict(obs, deterministic=deterministic)[0], expected)
+    assert np.array_equal(mean_action(policy)(obs), policy.predict(obs, deterministic=True)[0])
+
+
+def test_lean_predict_keeps_sb3s_error_for_a_wrong_shape():
+    _, model = _trained_pair(1, **CONFIGURATIONS["default"])
+    with pytest.raises(ValueError, match="Unexpected observation shape"):
+        model.predict(np.zeros(7, np.float32))
+
+
+def test_a_saved_lean_model_loads_and_acts_the_same(tmp_path):
+    _, model = _trained_pair(1, **CONFIGURATIONS["default"])
+    obs = np.linspace(-1, 1, 8, dtype=np.float32)
+    model.save(tmp_path / "model.zip")
+    loaded = LeanSAC.load(tmp_path / "model.zip", device="cpu")
+    assert loaded._lean_for is None  # the cached parameter lists are not saved
+    assert np.array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    assert loaded._lean_for[0] is loaded.policy and loaded._lean_for[1]
+
+
+def test_training_class_is_one_class_per_setting():
+    assert training_class("sac", 0.5) is training_class("sac", 0.5)
+    assert training_class("sac", 0.0) is not training_class("sac", 0.5)
+    assert training_class("sac", 0.5).demonstration_fraction == 0.5

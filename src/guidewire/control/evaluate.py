@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 
 import guidewire
 from guidewire.config import ConfigError, Params, load_params
@@ -58,11 +57,6 @@ class EvaluationSetup:
             from guidewire.env.heuristic import heuristic_policy
 
             return heuristic_policy(env)
-        from guidewire.control.training import load_policy
+        from guidewire.control.training import load_policy, mean_action
 
-        model = load_policy(self.checked_model_path(), params.sac.algorithm)
-
-        def act(obs: np.ndarray) -> np.ndarray:
-            return model.predict(obs, deterministic=True)[0]
-
-        return act
+        return mean_action(load_policy(self.checked_model_path(), params.sac.algorithm))

@@ -13,9 +13,15 @@ work whose result is thrown away:
   Gaussian's sample and log-probability are the formulas of ``torch.distributions.Normal`` and SB3's
   ``SquashedDiagGaussianDistribution`` written out, without the distribution objects.
 
-Same parameters, optimiser states and random draws as ``SAC.train`` after any number of updates (tested
-bit for bit: ``tests/control/test_sac_update.py``). Configurations it does not cover (gSDE, layers other
-than ``Linear`` and ``ReLU`` in the heads) fall back to ``SAC.train``.
+The policy's actions (``predict``: the rollout's exploration draws and the evaluations' mean actions) run
+the same way, without ``predict``'s switch of every module to evaluation mode and back (a no-op for
+layers without dropout or batch norm, and a tenth of a millisecond per call) and without the distribution
+objects.
+
+Same parameters, optimiser states, actions and random draws as ``SAC.train`` and ``SAC.predict`` after any
+number of steps (tested bit for bit: ``tests/control/test_sac_update.py``). Configurations it does not
+cover (gSDE, layers other than ``Linear`` and ``ReLU``, observations other than a flat box) fall back to
+stable-baselines3.
 """
 
 from __future__ import annotations
@@ -26,8 +32,10 @@ from contextlib import contextmanager
 
 import numpy as np
 import torch
+from gymnasium import spaces
 from stable_baselines3.common.distributions import SquashedDiagGaussianDistribution
-from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, Actor
 from torch import nn
 from torch.nn import functional as F
@@ -48,22 +56,68 @@ def run_layers(x: torch.Tensor, layers: Sequence[nn.Module]) -> torch.Tensor:
     return x
 
 
+def gaussian_mean_and_std(actor: Actor, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The mean and standard deviation of the actor's Gaussian before the tanh, as
+    ``Actor.get_action_dist_params`` and ``SquashedDiagGaussianDistribution.proba_distribution`` compute them."""
+    features = actor.extract_features(obs, actor.features_extractor)
+    latent = run_layers(features, actor.latent_pi)
+    mean = F.linear(latent, actor.mu.weight, actor.mu.bias)
+    log_std = torch.clamp(F.linear(latent, actor.log_std.weight, actor.log_std.bias), LOG_STD_MIN, LOG_STD_MAX)
+    return mean, torch.ones_like(mean) * log_std.exp()
+
+
+def gaussian_draw(mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
+    """``Normal(mean, std).rsample()``: one standard normal draw from torch's global generator per element."""
+    return mean + torch.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std
+
+
 def squashed_gaussian_sample(actor: Actor, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """``actor.action_log_prob(obs)``: a reparametrised tanh-Gaussian action and its log-probability.
 
     The operations of SB3's ``SquashedDiagGaussianDistribution.log_prob_from_params`` and of
     ``torch.distributions.Normal`` (``rsample``, ``log_prob``), in their order.
     """
-    features = actor.extract_features(obs, actor.features_extractor)
-    latent = run_layers(features, actor.latent_pi)
-    mean = F.linear(latent, actor.mu.weight, actor.mu.bias)
-    log_std = torch.clamp(F.linear(latent, actor.log_std.weight, actor.log_std.bias), LOG_STD_MIN, LOG_STD_MAX)
-    std = torch.ones_like(mean) * log_std.exp()
-    gaussian = mean + torch.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std
+    mean, std = gaussian_mean_and_std(actor, obs)
+    gaussian = gaussian_draw(mean, std)
     actions = torch.tanh(gaussian)
     log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - LOG_SQRT_2PI).sum(dim=1)
     log_prob -= torch.sum(torch.log(1 - actions**2 + actor.action_dist.epsilon), dim=1)
     return actions, log_prob
+
+
+def actor_actions(actor: Actor, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+    """``actor(obs, deterministic)``: the tanh of the Gaussian's mean, or of one draw from it."""
+    mean, std = gaussian_mean_and_std(actor, obs)
+    return torch.tanh(mean if deterministic else gaussian_draw(mean, std))
+
+
+def lean_policy_applies(policy: BasePolicy) -> bool:
+    """Does :func:`predict_action` compute this policy's ``predict``? An SAC policy with a flat box
+    observation, a squashed Gaussian without gSDE and only ``Linear`` / ``ReLU`` layers in the actor."""
+    actor = getattr(policy, "actor", None)
+    space = policy.observation_space
+    return (isinstance(actor, Actor) and not actor.use_sde
+            and isinstance(actor.action_dist, SquashedDiagGaussianDistribution) and policy.squash_output
+            and isinstance(actor.log_std, nn.Linear) and _plain_layers(actor.latent_pi)
+            and isinstance(actor.features_extractor, FlattenExtractor)
+            and isinstance(space, spaces.Box) and len(space.shape) == 1 and isinstance(policy.action_space, spaces.Box))
+
+
+def predict_action(policy: BasePolicy, observation: np.ndarray, deterministic: bool) -> np.ndarray:
+    """``policy.predict(observation, deterministic=deterministic)[0]`` for a policy of
+    :func:`lean_policy_applies`: the same array, bit for bit, and the same random draws.
+
+    :param observation: one observation, or a batch of them (a leading axis).
+    :return: the action in the action space's bounds (batched when the observation was).
+    """
+    obs = np.array(observation)
+    shape = policy.observation_space.shape
+    if obs.shape != shape and obs.shape[1:] != shape:
+        return policy.predict(observation, deterministic=deterministic)[0]  # SB3's own error message
+    with torch.no_grad():
+        actions = actor_actions(policy.actor, torch.as_tensor(obs.reshape((-1, *shape))), deterministic)
+    actions = policy.unscale_action(actions.numpy().reshape((-1, *policy.action_space.shape)))
+    return actions.squeeze(axis=0) if obs.shape == shape else actions
 
 
 def critic_values(critic: ContinuousCritic, obs: torch.Tensor, actions: torch.Tensor) -> list[torch.Tensor]:
@@ -91,25 +145,38 @@ def _plain_layers(modules: Sequence[nn.Module]) -> bool:
 
 
 class LeanSACUpdate:
-    """Mixin for stable-baselines3's ``SAC``: ``train`` as ``SAC.train`` computes it, with less overhead."""
+    """Mixin for stable-baselines3's ``SAC``: ``train`` and ``predict`` as ``SAC`` computes them, with less
+    overhead."""
 
-    def _lean_update_applies(self) -> bool:
-        actor, critic = self.actor, self.critic
-        return (not self.use_sde and isinstance(actor.action_dist, SquashedDiagGaussianDistribution)
-                and isinstance(actor.log_std, nn.Linear) and _plain_layers(actor.latent_pi)
-                and not self.batch_norm_stats
-                and all(_plain_layers(q) for q in [*critic.q_networks, *self.critic_target.q_networks]))
+    _lean_for: tuple[BasePolicy, bool, list[torch.Tensor], list[torch.Tensor]] | None = None
+    """(policy, applies, critic parameters, target parameters), worked out once per policy object."""
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_lean_for"]
+
+    def _lean_state(self) -> tuple[bool, list[torch.Tensor], list[torch.Tensor]]:
+        if self._lean_for is None or self._lean_for[0] is not self.policy:
+            critic = self.critic
+            applies = (not self.use_sde and lean_policy_applies(self.policy) and not self.batch_norm_stats
+                       and isinstance(critic.features_extractor, FlattenExtractor)
+                       and all(_plain_layers(q) for q in [*critic.q_networks, *self.critic_target.q_networks]))
+            self._lean_for = (self.policy, applies, list(critic.parameters()), list(self.critic_target.parameters()))
+        return self._lean_for[1], self._lean_for[2], self._lean_for[3]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        if state is None and isinstance(observation, np.ndarray) and self._lean_state()[0]:
+            return predict_action(self.policy, observation, deterministic), None
+        return super().predict(observation, state, episode_start, deterministic)
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
-        if not self._lean_update_applies():
+        applies, critic_params, target_params = self._lean_state()
+        if not applies:
             return super().train(gradient_steps, batch_size)
-        self.policy.set_training_mode(True)
+        # No ``set_training_mode(True)``: these layers act the same in both modes (checked above).
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers.append(self.ent_coef_optimizer)
         self._update_learning_rate(optimizers)
-        critic_params = list(self.critic.parameters())
-        target_params = list(self.critic_target.parameters())
         losses: dict[str, list[float]] = {"ent_coef": [], "actor_loss": [], "critic_loss": [], "ent_coef_loss": []}
         for gradient_step in range(gradient_steps):
             self._one_update(batch_size, critic_params, losses)

@@ -21,6 +21,7 @@ the step count, so a resumed run is reproducible but not identical to an uninter
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -28,6 +29,7 @@ import pickle
 import random
 import shutil
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +47,7 @@ from tqdm import tqdm
 
 from guidewire.config import Params, to_plain
 from guidewire.control.evaluation import curve_row, run_episodes
-from guidewire.control.sac_update import LeanSACUpdate
+from guidewire.control.sac_update import LeanSACUpdate, lean_policy_applies, predict_action
 from guidewire.env import AorticArchEnv
 from guidewire.env.heuristic import HeuristicController
 from guidewire.geometry import Arch
@@ -108,12 +110,17 @@ class DemonstrationWarmup:
         return action, action
 
 
+class LeanSAC(LeanSACUpdate, SAC):
+    """stable-baselines3's SAC with the lean update and action sampling: the same numbers, sooner."""
+
+
+@functools.cache
 def training_class(algorithm: str, demonstration_fraction: float) -> type[OffPolicyAlgorithm]:
-    """The class a run trains with: ``algorithm_class``, for SAC with the lean update (the same numbers as
-    ``SAC.train``, sooner), and with the heuristic warm-up when it has a share."""
+    """The class a run trains with: ``algorithm_class``, for SAC :class:`LeanSAC`, and with the heuristic
+    warm-up when it has a share (one class per pair of arguments)."""
     base = algorithm_class(algorithm)
     if base is SAC:
-        base = type("LeanSAC", (LeanSACUpdate, SAC), {})
+        base = LeanSAC
     if demonstration_fraction == 0.0:
         return base
     cls = type(f"Demonstrated{base.__name__}", (DemonstrationWarmup, base), {})
@@ -130,6 +137,14 @@ def load_policy(path: str | Path, algorithm: str) -> BasePolicy:
     policy = algorithm_class(algorithm).policy_aliases["MlpPolicy"].load(str(path), device="cpu")
     policy.set_training_mode(False)
     return policy
+
+
+def mean_action(policy: BasePolicy) -> Callable[[np.ndarray], np.ndarray]:
+    """The policy's deterministic (mean) action for an observation, ``policy.predict(obs, deterministic=True)[0]``:
+    by :func:`~guidewire.control.sac_update.predict_action` where it applies (the same bits, sooner)."""
+    if lean_policy_applies(policy):
+        return lambda obs: predict_action(policy, obs, deterministic=True)
+    return lambda obs: policy.predict(obs, deterministic=True)[0]
 
 
 def make_sac(env: Monitor, params: Params, seed: int) -> OffPolicyAlgorithm:

@@ -137,10 +137,9 @@ class HeldOutSetup:
             from guidewire.env.heuristic import heuristic_policy
 
             return heuristic_policy(env)
-        from guidewire.control.training import load_policy
+        from guidewire.control.training import load_policy, mean_action
 
-        model = load_policy(self.model_path, params.sac.algorithm)
-        return lambda obs: model.predict(obs, deterministic=True)[0]
+        return mean_action(load_policy(self.model_path, params.sac.algorithm))
 
 
 @dataclass(frozen=True)
@@ -159,10 +158,9 @@ class FixedArchSetup:
         env = ArchSetEnv(params, reward_of(self.controller, params, study), [load_arch(self.arch_path)],
                          study.observation)
         env = TimeLimit(env, max_episode_steps=params.env.max_episode_steps)
-        from guidewire.control.training import load_policy
+        from guidewire.control.training import load_policy, mean_action
 
-        model = load_policy(self.model_path, params.sac.algorithm)
-        return env, lambda obs: model.predict(obs, deterministic=True)[0]
+        return env, mean_action(load_policy(self.model_path, params.sac.algorithm))
 
 
 class PerArchWriter:
