@@ -1,5 +1,5 @@
 controller: baseline
-run_key: cfd60f1b06e5bba5
+run_key: 6aee1f3895c96c29
 params:
   seed: 1
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: baseline
-run_key: a558b5f266ab3ccb
+run_key: f22579615ed33006
 params:
   seed: 2
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: quality
-run_key: 22cd1b6fba95dcc2
+run_key: f8cb8dcba472162f
 params:
   seed: 0
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: quality
-run_key: 087ee30441e46712
+run_key: 3a6df48da77fad25
 params:
   seed: 2
   geometry:
@@ -109,7 +109,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000
