@@ -41,7 +41,7 @@ sac:
   fused_adam: true
   demonstration_fraction: 0.5
 train:
-  total_steps: 100000
+  total_steps: 70000
   eval_freq: 10000
   eval_episodes: 50
   eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: force-fifth
-run_key: 2a5cc4ebc8635f62
+run_key: dc13c0d99ff8b7b8
 params:
   seed: 0
   geometry:
@@ -115,7 +115,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: force-half
-run_key: c21ab36e85f435dd
+run_key: 76745b9b84c232f7
 params:
   seed: 1
   geometry:
@@ -115,7 +115,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

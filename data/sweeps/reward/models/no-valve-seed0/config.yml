@@ -1,5 +1,5 @@
 controller: no-valve
-run_key: bacc922eada56c86
+run_key: d055732154a81d33
 params:
   seed: 0
   geometry:
@@ -115,7 +115,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000

@@ -1,5 +1,5 @@
 controller: no-valve
-run_key: 95f0716e0afb8dc3
+run_key: b7bf3a2ef8a8107f
 params:
   seed: 1
   geometry:
@@ -115,7 +115,7 @@ params:
     fused_adam: true
     demonstration_fraction: 0.5
   train:
-    total_steps: 100000
+    total_steps: 70000
     eval_freq: 10000
     eval_episodes: 50
     eval_seed_offset: 1000000
