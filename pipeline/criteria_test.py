@@ -1,6 +1,7 @@
 """Stage `criteria_test` (generalisation/dvc.yaml): the test logs of every controller -> the study's
-criteria (``reports/generalisation/criteria.json``, DVC metrics), a Table-1-style table over the test
-arches, success per arch (CSV) and a figure of success by arch type, variant and size."""
+criteria (``reports/generalisation/criteria.json``, DVC metrics; success by arch type, variant, size and
+target branch), a Table-1-style table over the test arches, success per arch (CSV) and a figure of success
+by arch type, variant and size."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from _cli import run_stage
 from guidewire.criteria import dumps_criteria
 from guidewire.family.results import (arch_logs, combined_rollout, controller_block, per_arch_csv, per_arch_rows,
                                       plot_success_by_arch, read_arch_table, read_reachable, study_metrics,
-                                      target_vessels)
+                                      success_by_target, target_vessels)
 from guidewire.geometry import load_arch
 from guidewire.io import staged_outputs
 from guidewire.reports.args import named_paths
@@ -36,12 +37,14 @@ def main() -> None:
     arch_table = read_arch_table(Path(args.arch_table))
     arches = {seed: load_arch(Path(args.arches) / "test" / f"{seed}.json") for seed in arch_table}
     reachable = read_reachable(Path(args.reachability))
-    blocks, rows = {}, []
+    blocks, rows, by_target = {}, [], {}
     for name, folder in named_paths(args.logs, "--logs").items():
         rollout, arch_of_episode = combined_rollout(arch_logs(Path(folder)))
-        blocks[name], scores = controller_block(rollout, target_vessels(rollout, arch_of_episode, arches), reachable)
+        vessels = target_vessels(rollout, arch_of_episode, arches)
+        blocks[name], scores = controller_block(rollout, vessels, reachable)
         rows += per_arch_rows(name, scores, arch_of_episode, arch_table)
-    metrics = study_metrics(blocks, rows)
+        by_target[name] = success_by_target(scores, vessels, reachable, arch_table)
+    metrics = study_metrics(blocks, rows, by_target)
     sources = {name: str(folder) for name, folder in named_paths(args.logs, "--logs").items()}
     with staged_outputs(args.metrics, args.table_md, args.table_csv, args.per_arch, args.figure) as tmps:
         metrics_tmp, md_tmp, csv_tmp, per_arch_tmp, figure_tmp = tmps

@@ -18,7 +18,7 @@ from guidewire.config import load_params
 from guidewire.family.config import load_study
 from guidewire.family.report import readme_section as arch_sets_section
 from guidewire.family.results import readme_section as generalisation_section
-from guidewire.family.results import fixed_arch_section, reachability_section
+from guidewire.family.results import fixed_arch_section, reachability_section, targets_section
 from guidewire.geometry import build_arch
 from guidewire.reports.readme import fill_readme, sections
 from guidewire.reports.args import run_name
@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDY_BLOCKS = (("reward_sweep", "sweeps/reward/tradeoff.json", sweep_section),
                 ("arch_sets", "generalisation/arch_sets.json", arch_sets_section),
                 ("reachability", "generalisation/reachability.json", reachability_section),
-                ("generalisation", "generalisation/criteria.json", generalisation_section))
+                ("generalisation", "generalisation/criteria.json", generalisation_section),
+                ("generalisation_targets", "generalisation/criteria.json", targets_section))
 """README block, its JSON input under reports/, the function that writes it."""
 
 

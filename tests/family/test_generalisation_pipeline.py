@@ -92,6 +92,11 @@ def test_criteria_table_and_figure(study_project: Path):
         mine = [r for r in rows if r["controller"] == name]
         assert sum(int(r["successes"]) for r in mine) / 6 == pytest.approx(block["success_rate"])
         assert sum(block["success_by_arch_type"].get(r["arch_type"], 0) >= 0 for r in mine) == 3
+        by_target = block["success_by_target"]  # every episode counted once, under its target's branch
+        assert sum(t["episodes"] for t in by_target.values()) == 6
+        assert sum(t["episodes"] * t["success_rate"] for t in by_target.values()) == pytest.approx(
+            6 * block["success_rate"])
+        assert sum(t["episodes_proven_reachable"] for t in by_target.values()) == block["episodes_proven_reachable"]
     table = (study_project / "reports/generalisation/table.md").read_text()
     assert "| Metric | " + " | ".join(CONTROLLERS) + " |" in table
     assert (study_project / "reports/figures/generalisation.png").read_bytes()[:4] == b"\x89PNG"

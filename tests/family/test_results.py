@@ -10,7 +10,8 @@ import pytest
 
 from guidewire.config import ConfigError
 from guidewire.family.results import (arch_logs, combined_rollout, controller_block, per_arch_rows, size_class,
-                                      study_metrics, target_vessels)
+                                      study_metrics, success_by_target, target_label, target_vessels,
+                                      targets_section)
 from guidewire.geometry import Arch
 from synthetic_logs import Episode, write_log
 
@@ -59,6 +60,36 @@ def test_success_per_arch_type_variant_and_size(logs: dict[int, Path], arch: Arc
     assert metrics["success_by_size"] == {"large": pytest.approx(2 / 3), "small": 0.0}
     assert metrics["arches_fully_solved"] == 0
     assert metrics["mean_contact_force_mN"] == pytest.approx(2.0)
+    assert "success_by_target" not in metrics
+
+
+def test_success_by_target_branch_with_the_bovine_lcca_apart(logs: dict[int, Path], arch: Arch):
+    rollout, arch_of_episode = combined_rollout(logs)
+    vessels = target_vessels(rollout, arch_of_episode, {3: arch, 7: arch})
+    # episodes 0-1 (arch 3, ordinary, both missed) and 2 (arch 7, bovine, reached) aim at the LCCA, 3-4 (arch 7:
+    # missed, reached) at the RSA; only arch 7's LCCA has a proof.
+    relabelled = vessels.with_columns(vessel=pl.when(pl.col("episode") < 3).then(pl.lit("lcca"))
+                                      .otherwise(pl.lit("rsa")))
+    _, scores = controller_block(rollout, relabelled, set())
+    by_target = success_by_target(scores, relabelled, {(7, "lcca")}, ARCH_TABLE)
+    assert list(by_target) == ["rsa", "lcca", "lcca_bovine"]  # table order, whatever the episode order
+    assert by_target["lcca"] == {"episodes": 2, "success_rate": 0.0, "episodes_proven_reachable": 0,
+                                 "success_rate_proven_reachable": None}
+    assert by_target["lcca_bovine"] == {"episodes": 1, "success_rate": 1.0, "episodes_proven_reachable": 1,
+                                        "success_rate_proven_reachable": 1.0}
+    assert by_target["rsa"]["episodes"] == 2 and by_target["rsa"]["success_rate"] == pytest.approx(0.5)
+    assert by_target["rsa"]["episodes_proven_reachable"] == 0
+    assert target_label("lcca", True) == "lcca_bovine" and target_label("lcca", False) == "lcca"
+    assert target_label("rsa", True) == "rsa"
+    rows = per_arch_rows("c", scores, arch_of_episode, ARCH_TABLE)
+    metrics = study_metrics({"c": controller_block(rollout, relabelled, set())[0]}, rows, {"c": by_target})
+    assert metrics["c"]["success_by_target"] == by_target
+    table = targets_section(metrics)
+    assert "| controller | RSA | LCCA | LCCA from the BCT |" in table
+    assert "| test episodes (on proven branches) | 2 (0) | 2 (0) | 1 (1) |" in table
+    assert "| c | 50% (–) | 0% (–) | 100% (100%) |" in table
+    with pytest.raises(ConfigError, match="test arch 7 is not in the arch table"):
+        success_by_target(scores, relabelled, set(), {3: ARCH_TABLE[3]})
 
 
 def test_size_classes_and_missing_inputs(tmp_path: Path, logs: dict[int, Path]):

@@ -23,6 +23,10 @@ SIZE_BINS_MM = (70.0, 80.0)
 """Outer widths 2R + D [mm] that split the test arches into small, medium and large."""
 UNREACHED_SHOWN = 12
 """Unreached branches listed in the README per set; the rest are in reports/generalisation/reachability.csv."""
+TARGET_LABELS = ("bct", "rsa", "rcca", "lcca", "lcca_bovine", "lsa")
+"""Target branches in table order; ``lcca_bovine`` is the LCCA of the bovine variant (it leaves the BCT)."""
+TARGET_NAMES = {"bct": "BCT", "rsa": "RSA", "rcca": "RCCA", "lcca": "LCCA", "lcca_bovine": "LCCA from the BCT",
+                "lsa": "LSA"}
 PER_ARCH_COLUMNS = ("controller", "arch_seed", "arch_type", "bovine", "size_mm", "episodes", "successes",
                     "success_rate", "mean_contact_force_mN")
 
@@ -83,6 +87,36 @@ def controller_block(rollout: Rollout, vessels: pl.DataFrame,
     return block, scores
 
 
+def target_label(vessel: str, bovine: bool) -> str:
+    """The target's branch as :data:`TARGET_LABELS` names it: the bovine LCCA apart from the ordinary one."""
+    return "lcca_bovine" if bovine and vessel == "lcca" else vessel
+
+
+def success_by_target(scores: pl.DataFrame, vessels: pl.DataFrame, reachable: set[tuple[int, str]],
+                      arch_table: Mapping[int, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Success by the target's branch, over every episode and over those whose branch has a replayed proof.
+
+    :param scores: the per-episode scores of :func:`controller_block`.
+    :param vessels: the episodes' target branches (:func:`target_vessels`).
+    :returns: ``{label: {episodes, success_rate, episodes_proven_reachable, success_rate_proven_reachable}}``
+        in :data:`TARGET_LABELS` order; the proven rate is None where no episode's branch has a proof.
+    """
+    counts: dict[str, list[int]] = {}
+    joined = scores.select("episode", "success").join(vessels, on="episode")
+    for success, arch_seed, vessel in joined.select("success", "arch_seed", "vessel").iter_rows():
+        if arch_seed not in arch_table:
+            raise ConfigError(f"test arch {arch_seed} is not in the arch table (reports/generalisation/arch_sets.csv)")
+        label = target_label(vessel, bool(arch_table[arch_seed]["bovine"]))
+        is_proven, succeeded = (arch_seed, vessel) in reachable, bool(success)
+        tally = counts.setdefault(label, [0, 0, 0, 0])  # episodes, successes, proven, proven successes
+        for i, add in enumerate((True, succeeded, is_proven, is_proven and succeeded)):
+            tally[i] += add
+    order = {label: i for i, label in enumerate(TARGET_LABELS)}
+    return {label: {"episodes": n, "success_rate": s / n, "episodes_proven_reachable": p,
+                    "success_rate_proven_reachable": sp / p if p else None}
+            for label, (n, s, p, sp) in sorted(counts.items(), key=lambda item: order.get(item[0], len(order)))}
+
+
 def read_arch_table(path: Path) -> dict[int, dict[str, Any]]:
     """The test arches' rows of ``reports/generalisation/arch_sets.csv``, by seed."""
     return read_arch_rows(path, "test")
@@ -138,11 +172,14 @@ def per_arch_csv(rows: list[dict[str, Any]]) -> str:
     return out.getvalue()
 
 
-def study_metrics(blocks: Mapping[str, Mapping[str, Any]], rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """``reports/generalisation/criteria.json``: one criteria block per controller, success by type and size."""
+def study_metrics(blocks: Mapping[str, Mapping[str, Any]], rows: list[dict[str, Any]],
+                  by_target: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """``reports/generalisation/criteria.json``: one criteria block per controller, success by type and size,
+    and by target branch where ``by_target`` gives it (:func:`success_by_target`, per controller)."""
     by_type, by_size, by_bovine = (success_by(rows, g) for g in ("arch_type", "size", "bovine"))
     return {name: {**block, "success_by_arch_type": by_type[name], "success_by_size": by_size[name],
                    "success_by_bovine": by_bovine[name],
+                   **({"success_by_target": dict(by_target[name])} if by_target and name in by_target else {}),
                    "arches_fully_solved": sum(r["successes"] == r["episodes"] for r in rows if r["controller"] == name)}
             for name, block in blocks.items()}
 
@@ -203,6 +240,26 @@ def readme_section(metrics: Mapping[str, Mapping[str, Any]]) -> str:
                      f"{_percent(block['success_by_bovine'].get('true'))} | {sizes} | "
                      f"{block['mean_contact_force_mN']:.2f} / {block['max_contact_force_mN']:.2f} | "
                      f"{block['arches_fully_solved']} of {block['arches']} |")
+    return "\n".join(lines) + "\n"
+
+
+def targets_section(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """The README's table of success by target branch (``success_by_target`` of ``criteria.json``): over
+    every test episode, then over those whose branch has a replayed proof. Empty without the key."""
+    blocks = {name: block["success_by_target"] for name, block in metrics.items() if "success_by_target" in block}
+    if not blocks:
+        return ""
+    labels = [label for label in TARGET_LABELS if any(label in b for b in blocks.values())]
+    first = next(iter(blocks.values()))
+    lines = ["| controller | " + " | ".join(TARGET_NAMES[label] for label in labels) + " |",
+             "|---|" + "---|" * len(labels),
+             "| test episodes (on proven branches) | " + " | ".join(
+                 f"{first[label]['episodes']} ({first[label]['episodes_proven_reachable']})" if label in first else "–"
+                 for label in labels) + " |"]
+    for name, block in blocks.items():
+        cells = [f"{_percent(block[label]['success_rate'])} ({_percent(block[label]['success_rate_proven_reachable'])})"
+                 if label in block else "–" for label in labels]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
