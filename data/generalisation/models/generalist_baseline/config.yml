@@ -1,5 +1,5 @@
 controller: baseline
-run_key: e6fdbb8394042524
+run_key: 5ce7461f103aabc2
 params:
   seed: 0
   geometry:

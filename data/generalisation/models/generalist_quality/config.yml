@@ -1,5 +1,5 @@
 controller: quality
-run_key: 7e10dd61d977594b
+run_key: 71798814a9d37568
 params:
   seed: 0
   geometry:
