@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -101,20 +102,25 @@ def success_by_target(scores: pl.DataFrame, vessels: pl.DataFrame, reachable: se
     :returns: ``{label: {episodes, success_rate, episodes_proven_reachable, success_rate_proven_reachable}}``
         in :data:`TARGET_LABELS` order; the proven rate is None where no episode's branch has a proof.
     """
-    counts: dict[str, list[int]] = {}
+    tallies: dict[str, Counter[str]] = {}
     joined = scores.select("episode", "success").join(vessels, on="episode")
     for success, arch_seed, vessel in joined.select("success", "arch_seed", "vessel").iter_rows():
-        if arch_seed not in arch_table:
-            raise ConfigError(f"test arch {arch_seed} is not in the arch table (reports/generalisation/arch_sets.csv)")
-        label = target_label(vessel, bool(arch_table[arch_seed]["bovine"]))
-        is_proven, succeeded = (arch_seed, vessel) in reachable, bool(success)
-        tally = counts.setdefault(label, [0, 0, 0, 0])  # episodes, successes, proven, proven successes
-        for i, add in enumerate((True, succeeded, is_proven, is_proven and succeeded)):
-            tally[i] += add
+        label = target_label(vessel, bool(_arch_row(arch_table, arch_seed)["bovine"]))
+        proven, succeeded = int((arch_seed, vessel) in reachable), int(bool(success))
+        tallies.setdefault(label, Counter()).update(episodes=1, successes=succeeded, proven=proven,
+                                                    proven_successes=proven * succeeded)
     order = {label: i for i, label in enumerate(TARGET_LABELS)}
-    return {label: {"episodes": n, "success_rate": s / n, "episodes_proven_reachable": p,
-                    "success_rate_proven_reachable": sp / p if p else None}
-            for label, (n, s, p, sp) in sorted(counts.items(), key=lambda item: order.get(item[0], len(order)))}
+    return {label: {"episodes": t["episodes"], "success_rate": t["successes"] / t["episodes"],
+                    "episodes_proven_reachable": t["proven"],
+                    "success_rate_proven_reachable": t["proven_successes"] / t["proven"] if t["proven"] else None}
+            for label, t in sorted(tallies.items(), key=lambda item: order.get(item[0], len(order)))}
+
+
+def _arch_row(arch_table: Mapping[int, Mapping[str, Any]], seed: int) -> Mapping[str, Any]:
+    """The arch table's row of a test arch; ConfigError naming an arch the table does not hold."""
+    if seed not in arch_table:
+        raise ConfigError(f"test arch {seed} is not in the arch table (reports/generalisation/arch_sets.csv)")
+    return arch_table[seed]
 
 
 def read_arch_table(path: Path) -> dict[int, dict[str, Any]]:
@@ -134,9 +140,7 @@ def per_arch_rows(controller: str, scores: pl.DataFrame, arch_of_episode: pl.Dat
     rows = []
     for r in grouped.iter_rows(named=True):
         seed = int(r["arch_seed"])
-        if seed not in arch_table:
-            raise ConfigError(f"test arch {seed} is not in the arch table (reports/generalisation/arch_sets.csv)")
-        rows.append({"controller": controller, "arch_seed": seed, **arch_table[seed], "episodes": r["episodes"],
+        rows.append({"controller": controller, "arch_seed": seed, **_arch_row(arch_table, seed), "episodes": r["episodes"],
                      "successes": r["successes"], "success_rate": r["successes"] / r["episodes"],
                      "mean_contact_force_mN": r["force"]})
     return rows
