@@ -1,13 +1,15 @@
-"""Does a history of observations, or a wider network, help a generalist? Trains one generalist of the
-study with the last ``k`` tracking observations stacked (gymnasium's FrameStackObservation, flattened: 16 k
-values; ``--history 1``: the study's own observation) and optionally other hidden layers (``--net-arch``) on
-the training arches, the checkpoint-selection evaluation on the selection arches exactly as the study's
-runs, and prints one JSON object: the selection curve beside the committed run's curve of the same
-generalist (``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation
-episodes. A benchmark, not a stage: its run directory is a throwaway one.
+"""Does a history of observations, other route points, or a wider network help a generalist? Trains one
+generalist of the study with the last ``k`` observations stacked (gymnasium's FrameStackObservation,
+flattened: k times the observation's size; ``--history 1``: the study's own observation), optionally other
+route points (``--route-ahead-mm``, none for the tracking observation alone) and other hidden layers
+(``--net-arch``) on the training arches, the checkpoint-selection evaluation on the selection arches
+exactly as the study's runs, and prints one JSON object: the selection curve beside the committed run's
+curve of the same generalist (``reports/generalisation/curves/<name>.csv``), the same seed, settings and
+evaluation episodes. A benchmark, not a stage: its run directory is a throwaway one.
 
     .venv/bin/python benchmarks/generalist_history.py --name generalist_baseline --history 4 --steps 120000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --net-arch 256 256 --steps 120000
+    .venv/bin/python benchmarks/generalist_history.py --history 1 --route-ahead-mm --steps 200000
 """
 
 from __future__ import annotations
@@ -47,10 +49,16 @@ def main() -> None:
     parser.add_argument("--history", type=int, default=4)
     parser.add_argument("--steps", type=int, default=120000)
     parser.add_argument("--net-arch", type=int, nargs="+", default=None, help="hidden layers (default: params.yaml's)")
+    parser.add_argument("--route-ahead-mm", type=float, nargs="*", default=None,
+                        help="route point distances (default: the study's; none: no route points)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
     study = study.model_copy(update={"generalists": study.generalists.model_copy(update={"total_steps": args.steps})})
+    if args.route_ahead_mm is not None:
+        observation = study.observation.model_validate(
+            {**study.observation.model_dump(), "route_ahead_mm": tuple(args.route_ahead_mm)})
+        study = study.model_copy(update={"observation": observation})
     params = generalist_params(load_params(args.params), study)
     if args.net_arch:
         params = params.model_copy(update={"sac": params.sac.model_copy(update={"net_arch": args.net_arch})})
@@ -66,7 +74,8 @@ def main() -> None:
     committed = committed_curve(args.name)
     result = {
         "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
-        "observation_size": 16 * args.history,
+        "route_ahead_mm": list(study.observation.route_ahead_mm),
+        "observation_size": study.observation.size * args.history,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
         "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],

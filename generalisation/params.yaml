@@ -23,6 +23,7 @@ observation:                                     # the tracking observation (gui
   tracking_spacing_mm: 10.0
   box_low_mm: [-150.0, -15.0]                    # normalisation box around the insertion point: holds
   box_high_mm: [60.0, 245.0]                     #   every training arch (checked when training starts)
+  route_ahead_mm: [10.0, 20.0, 30.0, 40.0]       # the roadmap: route points this far ahead of the tip along the path ([]: none)
 generalists:                                     # trained on the training arches, chosen on the selection arches
   controllers: {generalist_baseline: baseline, generalist_quality: quality}   # name: reward of params.yaml
   train_seed: 0

@@ -14,7 +14,7 @@ from guidewire.config import ConfigError, Params
 from guidewire.env import AorticArchEnv
 from guidewire.family import ArchSets, FamilyConfig
 from guidewire.family.config import load_study
-from guidewire.family.env import ArchSetEnv, ObservationConfig, arches_outside_box, points_along
+from guidewire.family.env import ArchSetEnv, ObservationConfig, Route, arches_outside_box, points_along
 from guidewire.family.evaluation import HeldOutArchEnv, episode_seeds
 from guidewire.family.reach import reach_arch, verify
 from guidewire.family.sets import FamilySets
@@ -87,6 +87,83 @@ def test_tracking_observation_contract(params: Params, training: list):
     np.testing.assert_allclose(mm(obs[14:16]), env.target, atol=1e-3)
     assert np.linalg.norm(info["tip_mm"] - tip_before) > 5.0
     assert np.all(np.abs(obs) <= 1.0)
+
+
+ROUTE_OBS = OBS.model_copy(update={"route_ahead_mm": (10.0, 20.0, 40.0)})
+AHEAD_MM = np.array(ROUTE_OBS.route_ahead_mm)
+
+
+def _mm(env: ArchSetEnv, values: np.ndarray) -> np.ndarray:
+    """Observation values back to positions [mm]."""
+    low = env.arch.insertion_point + np.array(env.tracking.box_low_mm)
+    high = env.arch.insertion_point + np.array(env.tracking.box_high_mm)
+    return low + (np.asarray(values, dtype=float) + 1.0) / 2.0 * (high - low)
+
+
+def _assert_route_points(env: ArchSetEnv, obs: np.ndarray, info: dict) -> np.ndarray:
+    """The observation's route points are the route's points ahead of the tip by ``AHEAD_MM``; returns them."""
+    graph, start = env.arch.centerlines, env.arch.insertion_point
+    points = _mm(env, obs[16:].reshape(-1, 2))
+    targets = np.tile(env.target, (len(points), 1))
+    # each is the route's point ahead by d along the path (the samples are 0.25 mm apart) ...
+    np.testing.assert_allclose(graph.path_length(points, targets),
+                               np.maximum(info["pathlength_mm"] - AHEAD_MM, 0.0), atol=0.3)
+    # ... and on the route: passing through it does not lengthen the way from the insertion point
+    via = graph.path_length(np.tile(start, (len(points), 1)), points) + graph.path_length(points, targets)
+    assert np.all(via < graph.path_length(start, env.target) + 0.6)
+    return points
+
+
+def test_route_points_lie_ahead_of_the_tip_along_the_route(params: Params, training: list):
+    env = ArchSetEnv(params, "baseline", training, ROUTE_OBS)
+    action = np.array([1.0, 0.3], dtype=np.float32)
+    for seed in (3, 4, 3):  # a new target at every reset: a new route
+        obs, info = env.reset(seed=seed)
+        assert obs.shape == env.observation_space.shape == (16 + 2 * len(AHEAD_MM),)
+        plain, _ = ArchSetEnv(params, "baseline", training, OBS).reset(seed=seed)
+        np.testing.assert_array_equal(obs[:16], plain)  # the tracking part is unchanged
+        start_pathlength = info["pathlength_mm"]
+        for _ in range(40):
+            points = _assert_route_points(env, obs, info)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        assert info["pathlength_mm"] < start_pathlength - 20.0  # the wire went some way up the route
+        if info["pathlength_mm"] <= AHEAD_MM[-1]:
+            np.testing.assert_allclose(points[-1], env.target, atol=1e-3)
+
+
+def test_the_test_env_plans_a_route_per_episode(params: Params, family: FamilySets):
+    study = load_study(ROOT / "generalisation/params.yaml").model_copy(update={"sets": SETS, "observation": ROUTE_OBS})
+    pairs = episode_seeds(params, study)
+    arches = [d.arch for d in family.arches("test")]
+    env = HeldOutArchEnv(params, "baseline", arches, study, {s: a for a, s in pairs}, paper_observation=False)
+    for _, seed in pairs[:4]:
+        obs, info = env.reset(seed=seed)
+        _assert_route_points(env, obs, info)
+
+
+def test_route_points_send_a_tip_off_the_route_back_to_the_junction(params: Params, training: list):
+    env = ArchSetEnv(params, "baseline", training, ROUTE_OBS)
+    env.reset(seed=3)
+    graph, target = env.arch.centerlines, env.target
+    route = Route(graph, graph.closest(graph.samples_mm), graph.closest(env.arch.insertion_point),
+                  graph.closest(target))
+    samples = graph.samples_mm
+    detour = (graph.path_length(np.tile(env.arch.insertion_point, (len(samples), 1)), samples)
+              + graph.path_length(samples, np.tile(target, (len(samples), 1))) - route.to_target_mm[-1])
+    tip = samples[int(np.argmax(np.where(detour < 60.0, detour, -1.0)))]  # 20-30 mm into a vessel off the route
+    assert detour.max() > 20.0
+    p = graph.path_length(tip, target)
+    ahead = route.ahead(p, (10.0,), target)[0]
+    np.testing.assert_allclose(graph.path_length(ahead, target), p - 10.0, atol=0.3)
+    assert graph.path_length(tip, ahead) + graph.path_length(ahead, target) > p + 5.0  # behind the tip: back out
+
+
+def test_route_distances_must_increase():
+    for bad in ((20.0, 10.0), (0.0, 10.0), (10.0, 10.0)):
+        with pytest.raises(ValueError, match="route_ahead_mm"):
+            OBS.model_validate({**OBS.model_dump(), "route_ahead_mm": bad})
 
 
 def test_a_box_that_misses_an_arch_is_found(training: list):

@@ -7,7 +7,8 @@ tip-only one. With one arch it is that arch's env with the tracking observation 
 a test arch).
 
 ## Observation Space (tracking)
-``Box(-1, 1, (2 n + 6,), float32)`` with ``n = observation.tracking_points``. Positions are relative to
+``Box(-1, 1, (2 n + 6 + 2 m,), float32)`` with ``n = observation.tracking_points`` and ``m`` the number of
+``observation.route_ahead_mm`` distances (0: no route points). Positions are relative to
 the arch's insertion point and normalised over ``observation.box_low_mm`` .. ``box_high_mm`` (one box for
 every arch of the family, so a coordinate means the same distance from the insertion point in every
 arch): ``2 (p - low) / (high - low) - 1``, clipped.
@@ -18,13 +19,22 @@ arch): ``2 (p - low) / (high - low) - 1``, clipped.
 | 2n .. 2n+1       | tip position one step ago                                                    |
 | 2n+2 .. 2n+3     | the action taken since                                                       |
 | 2n+4 .. 2n+5     | target position                                                              |
+| 2n+6 .. 2n+5+2m  | m route points: the route's point at path length ``max(p - d_k, 0)`` from the target, ``p`` the tip's path length to the target along the centerlines, ``d_k`` the k-th ``route_ahead_mm`` (the target itself once ``d_k >= p``) |
 
 The tip's points are what a tracking system sees in a fluoroscopy image (stEVE's tracking observation);
 they give the wire's shape near the tip, hence the tip's direction and the vessel it lies in, which the
 paper's tip position alone does not tell on an unknown arch.
 
-Cost: one walk along the wire's joints per step (about 20 points); the sims of the arches are built on
-first use and kept (:data:`BUILD_NOTE`).
+The route points are the roadmap: the route is the centerline path from the insertion point to the target
+(the centerline samples through which the path is no more than ``ROUTE_TOLERANCE_MM`` longer, the rule of
+the heuristic's route), what a navigation system overlays on the fluoroscopy image from the pre-operative
+roadmap. They lie ahead of the tip along the way to go, so they show where the next opening is on an arch
+the policy has never seen; when the tip has entered a vessel off the route, ``p`` includes the way back
+to the junction and the first points lie behind the tip, at or before the junction.
+
+Cost: one walk along the wire's joints per step (about 20 points), and with route points one sorted
+look-up per step and a route plan per reset; the sims of the arches and their centerline samples' closest
+points are built on first use and kept (:data:`BUILD_NOTE`).
 """
 
 from __future__ import annotations
@@ -39,10 +49,12 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from guidewire.config import Params
 from guidewire.env import AorticArchEnv
-from guidewire.geometry import Arch
+from guidewire.geometry import Arch, CenterlineGraph, ClosestPoints
 from guidewire.sim import Vessel, WireSim
 
 BUILD_NOTE = "one WireSim per arch, built on its first draw (benchmarks/family_env_speed.py measures it)"
+ROUTE_TOLERANCE_MM = 0.5
+"""A centerline sample is on the route when passing through it lengthens the path by less than this [mm]."""
 
 
 class ObservationConfig(BaseModel):
@@ -58,16 +70,21 @@ class ObservationConfig(BaseModel):
     """Lower corner of the normalisation box, relative to the insertion point [mm]."""
     box_high_mm: tuple[float, float]
     """Upper corner [mm]."""
+    route_ahead_mm: tuple[float, ...] = ()
+    """Path lengths ahead of the tip of the route points, increasing [mm]; empty: no route points."""
 
     @model_validator(mode="after")
     def _box(self) -> ObservationConfig:
         if not all(h > lo for lo, h in zip(self.box_low_mm, self.box_high_mm)):
             raise ValueError(f"box_high_mm {self.box_high_mm} must exceed box_low_mm {self.box_low_mm} in x and y")
+        ahead = self.route_ahead_mm
+        if any(d <= 0 for d in ahead) or any(b <= a for a, b in zip(ahead, ahead[1:])):
+            raise ValueError(f"route_ahead_mm {list(ahead)} must be positive and increasing")
         return self
 
     @property
     def size(self) -> int:
-        return 2 * self.tracking_points + 6
+        return 2 * self.tracking_points + 6 + 2 * len(self.route_ahead_mm)
 
 
 def points_along(polyline_mm: np.ndarray, spacing_mm: float, count: int) -> np.ndarray:
@@ -81,6 +98,36 @@ def points_along(polyline_mm: np.ndarray, spacing_mm: float, count: int) -> np.n
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     wanted = np.minimum(np.arange(count) * spacing_mm, arc[-1])
     return np.column_stack([np.interp(wanted, arc, reversed_mm[:, i]) for i in range(2)])
+
+
+class Route:
+    """The centerline route from the insertion point to a target, as points by path length to the target.
+
+    :param graph: the arch's centerlines.
+    :param samples: ``graph.closest(graph.samples_mm)``, the samples' own closest points (kept per arch).
+    :param start: the insertion point's closest point; :param target: the target's.
+    """
+
+    def __init__(self, graph: CenterlineGraph, samples: ClosestPoints, start: ClosestPoints,
+                 target: ClosestPoints) -> None:
+        to_target = graph.graph_distance(samples.edge, samples.s_mm, target.edge, target.s_mm)
+        from_start = graph.graph_distance(start.edge, start.s_mm, samples.edge, samples.s_mm)
+        total = graph.graph_distance(start.edge, start.s_mm, target.edge, target.s_mm)[0]
+        on_route = np.flatnonzero(from_start + to_target < total + ROUTE_TOLERANCE_MM)
+        order = on_route[np.argsort(to_target[on_route], kind="stable")]
+        self.to_target_mm = to_target[order]
+        """Path length of each route point to the target, ascending [mm]."""
+        self.points_mm = graph.samples_mm[order]
+        """(K, 2) the route's centerline samples, nearest the target first [mm]."""
+
+    def ahead(self, pathlength_mm: float, ahead_mm: Sequence[float], target_mm: np.ndarray) -> np.ndarray:
+        """(len(ahead_mm), 2) the route points at path length ``max(pathlength_mm - d, 0)`` from the target.
+
+        Each is the first route sample at least that far from the target (the target itself at 0) [mm].
+        """
+        goals = np.maximum(pathlength_mm - np.asarray(ahead_mm, dtype=float), 0.0)
+        index = np.minimum(np.searchsorted(self.to_target_mm, goals), len(self.points_mm) - 1)
+        return np.where((goals > 0.0)[:, None], self.points_mm[index], np.asarray(target_mm, dtype=float))
 
 
 def arches_outside_box(arches: Sequence[Arch], cfg: ObservationConfig) -> list[int]:
@@ -113,6 +160,10 @@ class ArchSetEnv(AorticArchEnv):
         self.tracking = observation
         self.cycle_arches = cycle_arches
         self._sims: dict[int, WireSim] = {}
+        self._samples: dict[int, ClosestPoints] = {}
+        self._route: Route | None = None
+        self._route_target: ClosestPoints | None = None  # the target closest point the route was planned for
+        self._tip_pathlength_mm = 0.0
         super().__init__(params=params, controller=controller, arch=self.arches[0], render_mode=render_mode)
         self.arch_index = 0
         self._sims[0] = self.sim
@@ -148,7 +199,26 @@ class ArchSetEnv(AorticArchEnv):
         tracked[0] = tip  # the env's tip (the last valid one after a blow-up)
         tracked = np.where(np.isfinite(tracked), tracked, tip)
         parts = [self.normalise(tracked).ravel(), self.normalise(last_tip), action, self.normalise(self.target)]
+        if cfg.route_ahead_mm:
+            # every reset draws a new target (a new closest-point object): plan its route once
+            route = self._route if self._route_target is self._target_closest else self._plan_route()
+            parts.append(self.normalise(route.ahead(self._tip_pathlength_mm, cfg.route_ahead_mm, self.target)).ravel())
         return np.concatenate(parts).astype(np.float32)
+
+    def _pathlength_from(self, closest: ClosestPoints) -> float:
+        # reset and step ask for the new tip's path length just before its observation: keep it for the route
+        self._tip_pathlength_mm = super()._pathlength_from(closest)
+        return self._tip_pathlength_mm
+
+    def _plan_route(self) -> Route:
+        """The route to the current target (the arch's centerline samples' closest points kept per arch)."""
+        graph = self.arch.centerlines
+        if self.arch_index not in self._samples:
+            self._samples[self.arch_index] = graph.closest(graph.samples_mm)
+        self._route = Route(graph, self._samples[self.arch_index], graph.closest(self.arch.insertion_point),
+                            self._target_closest)
+        self._route_target = self._target_closest
+        return self._route
 
     def __getstate__(self) -> dict[str, Any]:
         return {"init": (self.params, self.controller, self.arches, self.tracking), "np_random": self._np_random,
