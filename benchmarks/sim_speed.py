@@ -5,6 +5,10 @@ target branch and backs up when stuck), so the wire is long and touches the wall
 Only ``env.step`` is timed (simulation, observation, reward), not the controller.
 
     .venv/bin/python benchmarks/sim_speed.py [--params params.yaml] [--episodes 10] [--repeats 5]
+
+``--without-contact-readout`` registers no wire-wall collision handler, so pymunk calls no Python code
+per contact: the same physics (the handler only reads impulses after the solver), no contact forces.
+The difference to a normal run is what reading the forces costs.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import statistics
 import time
 
 import numpy as np
+import pymunk
 
 from guidewire.config import load_params
 from guidewire.env import AorticArchEnv
@@ -50,7 +55,11 @@ def main() -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--without-contact-readout", action="store_true",
+                        help="no post-solve callbacks (same physics, no contact forces): their cost")
     args = parser.parse_args()
+    if args.without_contact_readout:
+        pymunk.Space.on_collision = lambda self, *args, **kwargs: None
     params = load_params(args.params)
     env = AorticArchEnv(params=params)
     seeds = list(range(args.episodes))
@@ -66,6 +75,7 @@ def main() -> None:
         "steps_per_repeat": runs[0]["steps"],
         "contact_step_share": round(runs[0]["contact_steps"] / runs[0]["steps"], 3),
         "mean_wire_elements": round(runs[0]["mean_elements"], 1),
+        "contact_readout": not args.without_contact_readout,
     }))
 
 

@@ -1,5 +1,5 @@
 controller: baseline
-run_key: 5ce7461f103aabc2
+run_key: ce8c7db88394bb71
 params:
   seed: 0
   geometry:

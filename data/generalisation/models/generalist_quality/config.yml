@@ -1,5 +1,5 @@
 controller: quality
-run_key: 71798814a9d37568
+run_key: 1fbfd4a4f2cf1896
 params:
   seed: 0
   geometry:
