@@ -10,6 +10,7 @@ evaluation episodes. A benchmark, not a stage: its run directory is a throwaway 
     .venv/bin/python benchmarks/generalist_history.py --name generalist_baseline --history 4 --steps 120000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --net-arch 256 256 --steps 120000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --route-ahead-mm --steps 200000
+    .venv/bin/python benchmarks/generalist_history.py --history 1 --seed 1 --steps 200000
 """
 
 from __future__ import annotations
@@ -48,13 +49,15 @@ def main() -> None:
     parser.add_argument("--name", default="generalist_baseline")
     parser.add_argument("--history", type=int, default=4)
     parser.add_argument("--steps", type=int, default=120000)
+    parser.add_argument("--seed", type=int, default=None, help="training seed (default: the study's train_seed)")
     parser.add_argument("--net-arch", type=int, nargs="+", default=None, help="hidden layers (default: params.yaml's)")
     parser.add_argument("--route-ahead-mm", type=float, nargs="*", default=None,
                         help="route point distances (default: the study's; none: no route points)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
-    study = study.model_copy(update={"generalists": study.generalists.model_copy(update={"total_steps": args.steps})})
+    budget = {"total_steps": args.steps} | ({} if args.seed is None else {"train_seed": args.seed})
+    study = study.model_copy(update={"generalists": study.generalists.model_copy(update=budget)})
     if args.route_ahead_mm is not None:
         observation = study.observation.model_validate(
             {**study.observation.model_dump(), "route_ahead_mm": tuple(args.route_ahead_mm)})
@@ -76,7 +79,9 @@ def main() -> None:
         "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
         "route_ahead_mm": list(study.observation.route_ahead_mm),
         "observation_size": study.observation.size * args.history,
+        "train_seed": study.generalists.train_seed,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
+        "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
         "best_success_rate": metrics["best_success_rate"], "best_step": metrics["best_step"],
         "wall_s": round(time.perf_counter() - start, 1),
