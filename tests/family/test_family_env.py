@@ -37,6 +37,13 @@ def training(family: FamilySets) -> list:
     return [d.arch for d in family.arches("training")]
 
 
+def _mm(env: ArchSetEnv, values: np.ndarray) -> np.ndarray:
+    """Observation values back to positions [mm]."""
+    low = env.arch.insertion_point + np.array(env.tracking.box_low_mm)
+    high = env.arch.insertion_point + np.array(env.tracking.box_high_mm)
+    return low + (np.asarray(values, dtype=float) + 1.0) / 2.0 * (high - low)
+
+
 def test_points_along_walks_back_from_the_last_point():
     line = np.array([[0.0, 0.0], [0.0, 10.0], [0.0, 25.0]])  # base -> tip, 25 mm long
     points = points_along(line, 10.0, 4)
@@ -72,32 +79,20 @@ def test_tracking_observation_contract(params: Params, training: list):
     tip_before = env.sim.tip_position.copy()
     for _ in range(8):
         obs, _, _, _, info = env.step(action)
-    low = env.arch.insertion_point + np.array(OBS.box_low_mm)
-    high = env.arch.insertion_point + np.array(OBS.box_high_mm)
 
-    def mm(values: np.ndarray) -> np.ndarray:
-        return low + (np.asarray(values, dtype=float) + 1.0) / 2.0 * (high - low)
-
-    tracked = mm(obs[:10].reshape(5, 2))
+    tracked = _mm(env, obs[:10].reshape(5, 2))
     np.testing.assert_allclose(tracked[0], info["tip_mm"], atol=1e-3)
     gaps = np.linalg.norm(np.diff(tracked, axis=0), axis=1)
     assert np.all(gaps <= OBS.tracking_spacing_mm + 1e-3) and np.all(gaps > 5.0)  # chords of 10 mm arcs
-    assert np.linalg.norm(mm(obs[10:12]) - info["tip_mm"]) > 0.1  # the tip one step ago, not now
+    assert np.linalg.norm(_mm(env, obs[10:12]) - info["tip_mm"]) > 0.1  # the tip one step ago, not now
     np.testing.assert_allclose(obs[12:14], action)
-    np.testing.assert_allclose(mm(obs[14:16]), env.target, atol=1e-3)
+    np.testing.assert_allclose(_mm(env, obs[14:16]), env.target, atol=1e-3)
     assert np.linalg.norm(info["tip_mm"] - tip_before) > 5.0
     assert np.all(np.abs(obs) <= 1.0)
 
 
 ROUTE_OBS = OBS.model_copy(update={"route_ahead_mm": (10.0, 20.0, 40.0)})
 AHEAD_MM = np.array(ROUTE_OBS.route_ahead_mm)
-
-
-def _mm(env: ArchSetEnv, values: np.ndarray) -> np.ndarray:
-    """Observation values back to positions [mm]."""
-    low = env.arch.insertion_point + np.array(env.tracking.box_low_mm)
-    high = env.arch.insertion_point + np.array(env.tracking.box_high_mm)
-    return low + (np.asarray(values, dtype=float) + 1.0) / 2.0 * (high - low)
 
 
 def _assert_route_points(env: ArchSetEnv, obs: np.ndarray, info: dict) -> np.ndarray:
