@@ -52,8 +52,8 @@ def main() -> None:
         outcomes = [heuristic_episode(env, 1000 * draw.seed + i, params.env.max_episode_steps)
                     for i in range(args.episodes)]
         rate = float(np.mean([ok for _, ok in outcomes]))
-        per_arch.append({"seed": draw.seed, "type": draw.arch_type, "bovine": draw.bovine, "success": rate})
-        by_kind[f"{draw.arch_type}{' bovine' if draw.bovine else ''}"].append(rate)
+        per_arch.append({"seed": draw.seed, "type": draw.arch_type, "variant": draw.variant, "success": rate})
+        by_kind[f"{draw.arch_type} {draw.variant}"].append(rate)
         for vessel, ok in outcomes:
             by_branch[vessel].append(ok)
     print(json.dumps({

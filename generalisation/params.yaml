@@ -1,13 +1,15 @@
 # The generalisation study (README: Arches never seen): a family of arches drawn around the fixed arch of
 # params.yaml, in three disjoint seed sets. Ranges: guidewire.family.anatomy (types: Madhwal et al. 2008;
-# bovine share: Layton et al. 2006). mm, degrees.
+# bovine forms and shares: Layton et al. 2006, Pop and Safian). mm, degrees.
 family:
   type_weights: {I: 1.0, II: 1.0, III: 1.0}      # every type as often
   drop_lcca_diameters:                           # BCT origin below the arch top, in LCCA diameters
     I: [0.3, 1.0]
     II: [1.0, 2.0]
     III: [2.0, 3.0]
-  bovine_share: 0.25                             # LCCA from the BCT
+  variant_shares:                                # the two bovine forms; the rest are ordinary
+    common_origin: 0.25                          #   BCT and LCCA from one ostium
+    lcca_from_bct: 0.07                          #   LCCA from the BCT
   arch_radius_mm: [24.0, 36.0]                   # phantom: 30
   aorta_diameter_mm: [15.0, 21.0]                # phantom: 18
   branch_diameter_scale: [0.85, 1.15]

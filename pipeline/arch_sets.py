@@ -49,7 +49,7 @@ def main() -> None:
         shutil.rmtree(out, ignore_errors=True)
         tmp.rename(out)
     for name, entry in summary.items():
-        print(f"{name}: {entry['arches']} arches, types {entry['by_type']}, bovine {entry['bovine']}, "
+        print(f"{name}: {entry['arches']} arches, types {entry['by_type']}, variants {entry['by_variant']}, "
               f"size {entry['size_mm'][0]:.0f}-{entry['size_mm'][1]:.0f} mm")
 
 

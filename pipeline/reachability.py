@@ -24,11 +24,12 @@ from guidewire.config import load_params
 from guidewire.family.config import load_study
 from guidewire.family.reach import reach_arch, verify
 from guidewire.family.report import read_arch_rows
+from guidewire.family.results import TARGET_LABELS, target_label
 from guidewire.geometry import load_arch
 from guidewire.io import staged_outputs
 from guidewire.recording.parallel import spawn_pool
 
-TABLE_COLUMNS = ("set", "arch_seed", "arch_type", "bovine", "vessel", "reached", "verified", "attempts", "steps",
+TABLE_COLUMNS = ("set", "arch_seed", "arch_type", "variant", "vessel", "reached", "verified", "attempts", "steps",
                  "covered_fraction")
 
 
@@ -48,6 +49,16 @@ def _mean(values: list[float]) -> float | None:
     return sum(values) / len(values) if values else None
 
 
+def _reached_by_target(rows: list[dict[str, Any]]) -> dict[str, list[int]]:
+    """``{target label: [branches reached, branches]}`` in table order, the LCCA apart by variant."""
+    counts: dict[str, list[int]] = {}
+    for r in rows:
+        tally = counts.setdefault(target_label(r["vessel"], r["variant"]), [0, 0])
+        tally[0] += int(r["verified"])
+        tally[1] += 1
+    return {label: counts[label] for label in TARGET_LABELS if label in counts}
+
+
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in dict.fromkeys(r["set"] for r in rows):
@@ -64,6 +75,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "unreached": [f"{r['arch_seed']}:{r['vessel']}" for r in mine if not r["verified"]],
             "by_vessel": {v: sum(r["verified"] for r in mine if r["vessel"] == v) / sum(r["vessel"] == v for r in mine)
                           for v in sorted({r["vessel"] for r in mine})},
+            "by_target": _reached_by_target(mine),
         }
     return out
 

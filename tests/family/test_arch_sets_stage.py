@@ -50,7 +50,10 @@ def test_table_and_summary_describe_the_files(project: Path):
         from guidewire.config import GeometryConfig
         geometry = GeometryConfig.model_validate(arch.params)
         assert float(row["drop_lcca_diameters"]) == pytest.approx(bct_drop_lcca_diameters(geometry), abs=1e-4)
-        assert (row["bovine"] == "true") == (geometry.branches["lcca"].parent == "bct")
+        lcca, bct = geometry.branches["lcca"], geometry.branches["bct"]
+        assert (row["variant"] == "lcca_from_bct") == (lcca.parent == "bct")
+        if row["variant"] == "common_origin":
+            assert 0 < bct.arch_angle_deg - lcca.arch_angle_deg < 10
     summary = json.loads((project / "reports/generalisation/arch_sets.json").read_text())
     assert {name: s["arches"] for name, s in summary.items()} == {"training": 4, "selection": 2, "test": 3}
     assert summary["test"]["seeds"] == [90, 92]

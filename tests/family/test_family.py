@@ -4,6 +4,8 @@ set (the fixed arch's own invariants on a sample), disjoint seed sets, determini
 from __future__ import annotations
 
 import collections
+import copy
+import math
 
 import numpy as np
 import pytest
@@ -12,6 +14,7 @@ from pydantic import ValidationError
 
 from guidewire.config import ConfigError, Params
 from guidewire.family import ArchSets, FamilyConfig, bct_drop_lcca_diameters, draw_arch
+from guidewire.family.anatomy import _draw_geometry, _draw_type
 from guidewire.family.sets import FamilySets
 
 SETS = ArchSets.model_validate({"training": {"first_seed": 0, "count": 200},
@@ -48,15 +51,59 @@ def test_the_type_measured_on_the_built_arch_is_the_type_drawn(sample):
         assert on_arch == pytest.approx(measured, abs=1e-4), draw.seed
 
 
-def test_bovine_arches_take_the_lcca_from_the_trunk(sample):
-    kinds = collections.Counter(draw.bovine for draw in sample)
-    assert kinds[True] >= 1 and kinds[False] >= 1
-    for draw in sample:
-        lcca = draw.geometry.branches["lcca"]
-        assert (lcca.parent == "bct") == draw.bovine
-        graph = draw.arch.centerlines
-        lcca_start = graph.node_names[graph.edges[graph.edge_index("lcca")].start]
-        assert lcca_start == ("bct_end" if draw.bovine else "lcca_origin")
+def test_each_variant_builds_its_branching_pattern(params: Params):
+    """Ordinary: three openings on the arch. Common origin: the BCT and the LCCA share one opening (their
+    origins closer than their mean diameter), part in a V and the LCCA ends where the ordinary LCCA of the
+    same draw ends. LCCA from the BCT: it leaves the trunk's end."""
+    shares = {"common_origin": 0.4, "lcca_from_bct": 0.3}
+    draws = [draw_arch(params.geometry, FamilyConfig(variant_shares=shares), s) for s in range(12)]
+    assert {d.variant for d in draws} == {"ordinary", "common_origin", "lcca_from_bct"}
+    for draw in draws:
+        graph, branches = draw.arch.centerlines, draw.geometry.branches
+        lcca, bct = (graph.edges[graph.edge_index(v)] for v in ("lcca", "bct"))
+        assert (graph.node_names[lcca.start] == "bct_end") == (draw.variant == "lcca_from_bct"), draw.seed
+        assert draw.bovine == (draw.variant != "ordinary")
+        if draw.variant == "lcca_from_bct":
+            continue
+        # the wall between the two openings on the outer curvature [mm], from the origins' arch angles
+        outer_mm = draw.arch_radius_mm + draw.aorta_diameter_mm / 2
+        between_mm = math.radians(branches["bct"].arch_angle_deg - branches["lcca"].arch_angle_deg) * outer_mm
+        radii_mm = (lcca.diameter_mm + bct.diameter_mm) / 2
+        if draw.variant == "ordinary":
+            assert between_mm >= radii_mm + 3.0 - 1e-4, draw.seed  # at least 3 mm of wall
+            continue
+        assert between_mm == pytest.approx(radii_mm / 2, abs=1e-4), draw.seed  # the openings overlap by half
+        apart_mm = float(np.linalg.norm(graph.node_points[lcca.start] - graph.node_points[bct.start]))
+        assert 0 < apart_mm < radii_mm, draw.seed
+        # one ostium: just beyond the outer curvature, midway between the origins, lies lumen, not wall
+        mid = math.radians((branches["bct"].arch_angle_deg + branches["lcca"].arch_angle_deg) / 2)
+        probe = np.array([[(outer_mm + 1.0) * math.cos(mid),
+                           draw.geometry.aorta.descending_length_mm + (outer_mm + 1.0) * math.sin(mid)]])
+        assert draw.arch.contains(probe)[0], draw.seed
+        assert branches["lcca"].direction_deg < branches["bct"].direction_deg - 10.0, draw.seed  # a V
+        # the same draws as an ordinary arch: the LCCA ends at the same point, from another origin
+        rng = np.random.default_rng(draw.seed)
+        arch_type, _ = _draw_type(FamilyConfig(variant_shares=shares), rng)
+        ends = []
+        for variant in ("ordinary", "common_origin"):
+            geometry, _ = _draw_geometry(params.geometry, FamilyConfig(), copy.deepcopy(rng), arch_type, variant)
+            lcca_cfg = geometry.branches["lcca"]
+            heading = math.radians(lcca_cfg.direction_deg)
+            ends.append(np.array([math.cos(heading), math.sin(heading)]) * lcca_cfg.length_mm)
+            radius = geometry.aorta.arch_radius_mm
+            ends[-1] += [radius * math.cos(math.radians(lcca_cfg.arch_angle_deg)),
+                         geometry.aorta.descending_length_mm
+                         + radius * math.sin(math.radians(lcca_cfg.arch_angle_deg))]
+        assert ends[0] == pytest.approx(ends[1], abs=1e-6), draw.seed
+
+
+def test_variants_keep_their_shares(params: Params):
+    variants = collections.Counter(draw_arch(params.geometry, FamilyConfig(), s).variant for s in range(200))
+    # 0.25 / 0.07 / 0.68 of 200: 50 / 14 / 136 expected; binomial sd about 6.1 / 3.6 / 6.6
+    assert 32 <= variants["common_origin"] <= 68, variants
+    assert 3 <= variants["lcca_from_bct"] <= 25, variants
+    none = FamilyConfig(variant_shares={})
+    assert {draw_arch(params.geometry, none, s).variant for s in range(5)} == {"ordinary"}
 
 
 def test_every_sampled_arch_is_valid(sample, params: Params):
@@ -109,7 +156,9 @@ def test_sets_are_disjoint_by_construction():
 @pytest.mark.parametrize("update, message", [
     ({"type_weights": {"IV": 1.0}}, "type_weights.IV: not an arch type"),
     ({"arch_radius_mm": (30.0, 20.0)}, "arch_radius_mm must be a range"),
-    ({"bovine_share": 1.5}, "bovine_share"),
+    ({"variant_shares": {"common_origin": 0.7, "lcca_from_bct": 0.4}}, "variant_shares must sum to at most 1"),
+    ({"variant_shares": {"bovine": 0.2}}, "variant_shares.bovine: not a bovine form"),
+    ({"variant_shares": {"common_origin": -0.1}}, "variant_shares.common_origin must be >= 0"),
 ])
 def test_bad_family_ranges_are_refused(update: dict, message: str):
     with pytest.raises(ValidationError, match=message):
@@ -117,7 +166,7 @@ def test_bad_family_ranges_are_refused(update: dict, message: str):
 
 
 def test_a_family_that_cannot_fit_its_branches_names_the_seed(params: Params):
-    cramped = FamilyConfig(type_weights={"I": 1.0}, drop_lcca_diameters={"I": (0.3, 1.0)}, bovine_share=0.0,
+    cramped = FamilyConfig(type_weights={"I": 1.0}, drop_lcca_diameters={"I": (0.3, 1.0)}, variant_shares={},
                            branch_gap_mm=(15.0, 15.0), min_lsa_angle_deg=89.0)  # no room left of the top
     with pytest.raises(ConfigError, match="family: no valid arch for seed 3"):
         draw_arch(params.geometry, cramped, 3)

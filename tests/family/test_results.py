@@ -30,8 +30,8 @@ def logs(tmp_path: Path, arch: Arch) -> dict[int, Path]:
     return arch_logs(tmp_path)
 
 
-ARCH_TABLE = {3: {"arch_type": "I", "bovine": False, "size_mm": 65.0},
-              7: {"arch_type": "III", "bovine": True, "size_mm": 85.0}}
+ARCH_TABLE = {3: {"arch_type": "I", "variant": "ordinary", "size_mm": 65.0},
+              7: {"arch_type": "III", "variant": "common_origin", "size_mm": 85.0}}
 
 
 def test_logs_combine_in_arch_seed_order(logs: dict[int, Path]):
@@ -56,36 +56,39 @@ def test_success_per_arch_type_variant_and_size(logs: dict[int, Path], arch: Arc
     assert block["episodes_proven_reachable"] == 1 and block["success_rate_proven_reachable"] == 1.0
     metrics = study_metrics({"c": block}, rows)["c"]
     assert metrics["success_by_arch_type"] == {"I": 0.0, "III": pytest.approx(2 / 3)}
-    assert metrics["success_by_bovine"] == {"false": 0.0, "true": pytest.approx(2 / 3)}
+    assert metrics["success_by_variant"] == {"common_origin": pytest.approx(2 / 3), "ordinary": 0.0}
     assert metrics["success_by_size"] == {"large": pytest.approx(2 / 3), "small": 0.0}
     assert metrics["arches_fully_solved"] == 0
     assert metrics["mean_contact_force_mN"] == pytest.approx(2.0)
     assert "success_by_target" not in metrics
 
 
-def test_success_by_target_branch_with_the_bovine_lcca_apart(logs: dict[int, Path], arch: Arch):
+def test_success_by_target_branch_with_each_bovine_lcca_apart(logs: dict[int, Path], arch: Arch):
     rollout, arch_of_episode = combined_rollout(logs)
     vessels = target_vessels(rollout, arch_of_episode, {3: arch, 7: arch})
-    # episodes 0-1 (arch 3, ordinary, both missed) and 2 (arch 7, bovine, reached) aim at the LCCA, 3-4 (arch 7:
+    # episodes 0-1 (arch 3, ordinary, both missed) and 2 (arch 7, common origin, reached) aim at the LCCA, 3-4 (arch 7:
     # missed, reached) at the RSA; only arch 7's LCCA has a proof.
     relabelled = vessels.with_columns(vessel=pl.when(pl.col("episode") < 3).then(pl.lit("lcca"))
                                       .otherwise(pl.lit("rsa")))
     _, scores = controller_block(rollout, relabelled, set())
     by_target = success_by_target(scores, relabelled, {(7, "lcca")}, ARCH_TABLE)
-    assert list(by_target) == ["rsa", "lcca", "lcca_bovine"]  # table order, whatever the episode order
+    assert list(by_target) == ["rsa", "lcca", "lcca_common_origin"]  # table order, whatever the episode order
     assert by_target["lcca"] == {"episodes": 2, "success_rate": 0.0, "episodes_proven_reachable": 0,
                                  "success_rate_proven_reachable": None}
-    assert by_target["lcca_bovine"] == {"episodes": 1, "success_rate": 1.0, "episodes_proven_reachable": 1,
+    assert by_target["lcca_common_origin"] == {"episodes": 1, "success_rate": 1.0, "episodes_proven_reachable": 1,
                                         "success_rate_proven_reachable": 1.0}
     assert by_target["rsa"]["episodes"] == 2 and by_target["rsa"]["success_rate"] == pytest.approx(0.5)
     assert by_target["rsa"]["episodes_proven_reachable"] == 0
-    assert target_label("lcca", True) == "lcca_bovine" and target_label("lcca", False) == "lcca"
-    assert target_label("rsa", True) == "rsa"
+    assert target_label("lcca", "common_origin") == "lcca_common_origin"
+    assert target_label("lcca", "lcca_from_bct") == "lcca_from_bct" and target_label("lcca", "ordinary") == "lcca"
+    assert target_label("rsa", "lcca_from_bct") == "rsa"
+    with pytest.raises(ConfigError, match="variant 'bovine' is not one of ordinary, common_origin, lcca_from_bct"):
+        target_label("lcca", "bovine")
     rows = per_arch_rows("c", scores, arch_of_episode, ARCH_TABLE)
     metrics = study_metrics({"c": controller_block(rollout, relabelled, set())[0]}, rows, {"c": by_target})
     assert metrics["c"]["success_by_target"] == by_target
     table = targets_section(metrics)
-    assert "| controller | RSA | LCCA | LCCA from the BCT |" in table
+    assert "| controller | RSA | LCCA | LCCA, common origin |" in table
     assert "| test episodes (on proven branches) | 2 (0) | 2 (0) | 1 (1) |" in table
     assert "| c | 50% (–) | 0% (–) | 100% (100%) |" in table
     with pytest.raises(ConfigError, match="test arch 7 is not in the arch table"):

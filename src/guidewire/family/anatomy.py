@@ -9,10 +9,15 @@ diameter D, so an origin at arch angle theta (0 = top of the descending limb, 18
 limb) lies (R + D/2)(1 - sin theta) below the top: the draw picks the distance in the type's interval
 and solves for theta on the ascending side.
 
-**Bovine variant** (Layton et al. 2006; the most common variant of the branching pattern, a common origin
-of BCT and LCCA in about a quarter of angiograms and the LCCA from the BCT in a further 7%, Pop and
-Safian): with probability ``bovine_share`` the LCCA leaves the end of the BCT beside the right subclavian
-(RSA) and right common carotid (RCCA) instead of the arch.
+**Bovine variants** (Layton et al. 2006: the most common variant of the branching pattern, in two forms;
+Pop and Safian: a common origin of BCT and LCCA in about a quarter of angiograms, the LCCA from the BCT
+in a further 7%), each drawn with its probability in ``variant_shares``:
+
+- ``common_origin``: the LCCA and the BCT open into the arch through one shared ostium (their centerlines
+  leave the arch a quarter of their summed diameters apart, so the openings overlap by half) and part in
+  a V: the LCCA runs from there to where the arch's ordinary LCCA would end (the neck does not move);
+- ``lcca_from_bct``: the LCCA leaves the end of the BCT beside the right subclavian (RSA) and right common
+  carotid (RCCA) instead of the arch.
 
 **Sizes**: arch radius, aortic diameter and a common scale of the branch diameters are uniform in their
 ranges around the phantom of ``params.yaml`` (the paper's phantom is not life size; the ranges are a
@@ -35,6 +40,11 @@ from guidewire.geometry import Arch, build_arch
 from guidewire.geometry.centerline import Edge
 
 ARCH_TYPES = ("I", "II", "III")
+VARIANTS = ("ordinary", "common_origin", "lcca_from_bct")
+"""The branching patterns: three origins on the arch, and the two bovine forms."""
+COMMON_OSTIUM_OFFSET = 0.25
+"""In the common-origin form the LCCA's centerline leaves the arch this fraction of the BCT's and the
+LCCA's summed diameters from the BCT's (half of where two separate openings would just touch)."""
 DIRECTION_FOLLOWS_ORIGIN = 0.4
 """A branch's direction turns by this fraction of how far its origin moves along the arch (the phantom:
 BCT at 140 deg leaves at 110 deg, LSA at 65 deg at 65 deg)."""
@@ -52,8 +62,8 @@ class FamilyConfig(BaseModel):
     drop_lcca_diameters: dict[str, tuple[float, float]] = Field(
         default_factory=lambda: {"I": (0.3, 1.0), "II": (1.0, 2.0), "III": (2.0, 3.0)})
     """Per type: the range of the BCT origin's distance below the arch top [LCCA diameters]."""
-    bovine_share: float = Field(default=0.25, ge=0, le=1)
-    """Probability of the bovine variant (LCCA from the BCT)."""
+    variant_shares: dict[str, float] = Field(default_factory=lambda: {"common_origin": 0.25, "lcca_from_bct": 0.07})
+    """Probability of each bovine form (:data:`VARIANTS`); the rest of the arches are ordinary."""
     arch_radius_mm: tuple[float, float] = (24.0, 36.0)
     """Range of the arch's centerline radius [mm] (phantom: 30)."""
     aorta_diameter_mm: tuple[float, float] = (15.0, 21.0)
@@ -78,6 +88,13 @@ class FamilyConfig(BaseModel):
         for name in self.type_weights:
             if name not in self.drop_lcca_diameters:
                 raise ValueError(f"drop_lcca_diameters.{name} is missing")
+        for name, share in self.variant_shares.items():
+            if name not in VARIANTS[1:]:
+                raise ValueError(f"variant_shares.{name}: not a bovine form ({', '.join(VARIANTS[1:])})")
+            if share < 0:
+                raise ValueError(f"variant_shares.{name} must be >= 0, got {share:g}")
+        if sum(self.variant_shares.values()) > 1:
+            raise ValueError(f"variant_shares must sum to at most 1, got {sum(self.variant_shares.values()):g}")
         for key in ("arch_radius_mm", "aorta_diameter_mm", "branch_diameter_scale", "branch_gap_mm"):
             low, high = getattr(self, key)
             if not 0 < low <= high:
@@ -94,13 +111,19 @@ class ArchDraw:
 
     seed: int
     arch_type: str
-    bovine: bool
+    variant: str
+    """The branching pattern, one of :data:`VARIANTS`."""
     drop_lcca_diameters: float
     """The BCT origin's distance below the arch top [LCCA diameters], as drawn."""
     arch_radius_mm: float
     aorta_diameter_mm: float
     geometry: GeometryConfig
     arch: Arch
+
+    @property
+    def bovine(self) -> bool:
+        """One of the two bovine forms."""
+        return self.variant != "ordinary"
 
     @property
     def size_mm(self) -> float:
@@ -120,14 +143,22 @@ def _arc_deg(gap_mm: float, outer_mm: float) -> float:
     return math.degrees(gap_mm / outer_mm)
 
 
-def _draw_type(cfg: FamilyConfig, rng: np.random.Generator) -> tuple[str, bool]:
+def _draw_type(cfg: FamilyConfig, rng: np.random.Generator) -> tuple[str, str]:
+    """The arch type and the variant: one uniform number falls into the variants' shares in the order of
+    :data:`VARIANTS`' bovine forms, or past them (ordinary)."""
     types = list(cfg.type_weights)
     weights = np.array([cfg.type_weights[t] for t in types], dtype=float)
-    return types[int(rng.choice(len(types), p=weights / weights.sum()))], bool(rng.random() < cfg.bovine_share)
+    arch_type = types[int(rng.choice(len(types), p=weights / weights.sum()))]
+    u, edge = float(rng.random()), 0.0
+    for name in VARIANTS[1:]:
+        edge += cfg.variant_shares.get(name, 0.0)
+        if u < edge:
+            return arch_type, name
+    return arch_type, "ordinary"
 
 
 def _draw_geometry(base: GeometryConfig, cfg: FamilyConfig, rng: np.random.Generator, arch_type: str,
-                   bovine: bool) -> tuple[GeometryConfig, float]:
+                   variant: str) -> tuple[GeometryConfig, float]:
     """Sizes and angles of an arch of ``arch_type``; ConfigError if its branches do not fit the arch."""
     radius = float(rng.uniform(*cfg.arch_radius_mm))
     diameter = float(rng.uniform(*cfg.aorta_diameter_mm))
@@ -145,7 +176,7 @@ def _draw_geometry(base: GeometryConfig, cfg: FamilyConfig, rng: np.random.Gener
     bct_angle = 180.0 - math.degrees(math.asin(sine))  # on the ascending side
     origins = {"bct": bct_angle}
     previous = "bct"
-    for name in ("lsa",) if bovine else ("lcca", "lsa"):
+    for name in ("lsa",) if variant == "lcca_from_bct" else ("lcca", "lsa"):
         gap = d[previous] / 2 + d[name] / 2 + float(rng.uniform(*cfg.branch_gap_mm))
         origins[name] = origins[previous] - _arc_deg(gap, outer)
         previous = name
@@ -162,7 +193,7 @@ def _draw_geometry(base: GeometryConfig, cfg: FamilyConfig, rng: np.random.Gener
         "rsa": phantom["rsa"].model_copy(update={"direction_deg": phantom["rsa"].direction_deg + jitter["rsa"],
                                                  "diameter_mm": d["rsa"]}),
     }
-    if bovine:
+    if variant == "lcca_from_bct":
         # Three vessels leave the trunk's end: fan them out so that their lumens part.
         branches["rcca"] = phantom["rcca"].model_copy(update={"direction_deg": 115.0 + jitter["rcca"],
                                                               "diameter_mm": d["rcca"]})
@@ -174,6 +205,9 @@ def _draw_geometry(base: GeometryConfig, cfg: FamilyConfig, rng: np.random.Gener
         branches["lcca"] = BranchConfig(parent="aorta", arch_angle_deg=round(origins["lcca"], 6),
                                         direction_deg=follows("lcca"), length_mm=phantom["lcca"].length_mm,
                                         diameter_mm=d["lcca"])
+        if variant == "common_origin":
+            branches["lcca"] = _from_common_ostium(branches["lcca"], bct_angle, d["bct"], radius, outer,
+                                                   base.aorta.descending_length_mm)
     branches["lsa"] = BranchConfig(parent="aorta", arch_angle_deg=round(origins["lsa"], 6),
                                    direction_deg=follows("lsa"), length_mm=phantom["lsa"].length_mm,
                                    diameter_mm=d["lsa"])
@@ -183,6 +217,23 @@ def _draw_geometry(base: GeometryConfig, cfg: FamilyConfig, rng: np.random.Gener
     return GeometryConfig.model_validate(geometry.model_dump()), drop
 
 
+def _from_common_ostium(lcca: BranchConfig, bct_angle_deg: float, bct_diameter_mm: float, radius_mm: float,
+                        outer_mm: float, centre_y_mm: float) -> BranchConfig:
+    """The ordinary LCCA moved to the BCT's ostium: it leaves the arch :data:`COMMON_OSTIUM_OFFSET` of the
+    two diameters beside the BCT and runs to the end the ordinary LCCA has (the neck does not move)."""
+    def on_centerline(angle_deg: float) -> np.ndarray:
+        a = math.radians(angle_deg)
+        return np.array([radius_mm * math.cos(a), centre_y_mm + radius_mm * math.sin(a)])
+
+    heading = math.radians(lcca.direction_deg)
+    end = on_centerline(lcca.arch_angle_deg) + lcca.length_mm * np.array([math.cos(heading), math.sin(heading)])
+    angle = bct_angle_deg - _arc_deg(COMMON_OSTIUM_OFFSET * (bct_diameter_mm + lcca.diameter_mm), outer_mm)
+    run = end - on_centerline(angle)
+    return lcca.model_copy(update={"arch_angle_deg": round(angle, 6),
+                                   "direction_deg": math.degrees(math.atan2(run[1], run[0])),
+                                   "length_mm": float(np.linalg.norm(run))})
+
+
 PARTING_MM = 2.0
 """Wall between two branches at least [mm], away from a junction they share."""
 JUNCTION_CLEARANCE = 2.5
@@ -190,13 +241,17 @@ JUNCTION_CLEARANCE = 2.5
 
 
 def _check_branches_part(arch: Arch) -> None:
-    """Two branches may touch only at a junction they share: elsewhere their lumens stay apart by
-    :data:`PARTING_MM` (no loop in the lumen, no vessel running into another)."""
+    """Two branches may touch only at a junction or an ostium they share (origins less than their mean
+    diameter apart, the common-origin form): elsewhere their lumens stay apart by :data:`PARTING_MM` (no
+    loop in the lumen, no vessel running into another)."""
     graph = arch.centerlines
     branches = [e for e in graph.edges if e.vessel != "aorta"]
     for i, a in enumerate(branches):
         for b in branches[i + 1:]:
             shared = {a.start, a.end} & {b.start, b.end}
+            origins_apart_mm = float(np.linalg.norm(graph.node_points[a.start] - graph.node_points[b.start]))
+            if origins_apart_mm < (a.diameter_mm + b.diameter_mm) / 2:
+                shared |= {a.start, b.start}
             trim = JUNCTION_CLEARANCE * max(a.diameter_mm, b.diameter_mm) if shared else 0.0
             line_a, line_b = (_away_from(e, shared, trim) for e in (a, b))
             if line_a is None or line_b is None:
@@ -222,16 +277,16 @@ def draw_arch(base: GeometryConfig, cfg: FamilyConfig, seed: int) -> ArchDraw:
     come first; sizes and angles that do not build one valid lumen are drawn again from the same
     generator (at most :data:`MAX_ATTEMPTS`), so the types keep their weights."""
     rng = np.random.default_rng(seed)
-    arch_type, bovine = _draw_type(cfg, rng)
+    arch_type, variant = _draw_type(cfg, rng)
     reasons = []
     for _ in range(MAX_ATTEMPTS):
         try:
-            geometry, drop = _draw_geometry(base, cfg, rng, arch_type, bovine)
+            geometry, drop = _draw_geometry(base, cfg, rng, arch_type, variant)
             arch = build_arch(geometry)
             _check_branches_part(arch)
         except ConfigError as exc:
             reasons.append(str(exc))
             continue
-        return ArchDraw(seed, arch_type, bovine, drop, geometry.aorta.arch_radius_mm, geometry.aorta.diameter_mm,
+        return ArchDraw(seed, arch_type, variant, drop, geometry.aorta.arch_radius_mm, geometry.aorta.diameter_mm,
                         geometry, arch)
     raise ConfigError(f"family: no valid arch for seed {seed} in {MAX_ATTEMPTS} draws ({reasons[-1]})")

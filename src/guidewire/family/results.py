@@ -15,7 +15,8 @@ import polars as pl
 
 from guidewire.config import ConfigError
 from guidewire.criteria import criteria_and_episodes, read_logs
-from guidewire.family.report import read_arch_rows
+from guidewire.family.anatomy import VARIANTS
+from guidewire.family.report import VARIANT_NAMES, read_arch_rows
 from guidewire.geometry import Arch
 from guidewire.recording.schema import Rollout
 
@@ -24,11 +25,12 @@ SIZE_BINS_MM = (70.0, 80.0)
 """Outer widths 2R + D [mm] that split the test arches into small, medium and large."""
 UNREACHED_SHOWN = 12
 """Unreached branches listed in the README per set; the rest are in reports/generalisation/reachability.csv."""
-TARGET_LABELS = ("bct", "rsa", "rcca", "lcca", "lcca_bovine", "lsa")
-"""Target branches in table order; ``lcca_bovine`` is the LCCA of the bovine variant (it leaves the BCT)."""
-TARGET_NAMES = {"bct": "BCT", "rsa": "RSA", "rcca": "RCCA", "lcca": "LCCA", "lcca_bovine": "LCCA from the BCT",
-                "lsa": "LSA"}
-PER_ARCH_COLUMNS = ("controller", "arch_seed", "arch_type", "bovine", "size_mm", "episodes", "successes",
+TARGET_LABELS = ("bct", "rsa", "rcca", "lcca", "lcca_common_origin", "lcca_from_bct", "lsa")
+"""Target branches in table order; the LCCA of each bovine form (:data:`guidewire.family.anatomy.VARIANTS`)
+apart from the ordinary one."""
+TARGET_NAMES = {"bct": "BCT", "rsa": "RSA", "rcca": "RCCA", "lcca": "LCCA",
+                "lcca_common_origin": "LCCA, common origin", "lcca_from_bct": "LCCA from the BCT", "lsa": "LSA"}
+PER_ARCH_COLUMNS = ("controller", "arch_seed", "arch_type", "variant", "size_mm", "episodes", "successes",
                     "success_rate", "mean_contact_force_mN")
 
 
@@ -88,9 +90,13 @@ def controller_block(rollout: Rollout, vessels: pl.DataFrame,
     return block, scores
 
 
-def target_label(vessel: str, bovine: bool) -> str:
-    """The target's branch as :data:`TARGET_LABELS` names it: the bovine LCCA apart from the ordinary one."""
-    return "lcca_bovine" if bovine and vessel == "lcca" else vessel
+def target_label(vessel: str, variant: str) -> str:
+    """The target's branch as :data:`TARGET_LABELS` names it: the LCCA of a bovine form apart."""
+    if variant not in VARIANTS:
+        raise ConfigError(f"variant {variant!r} is not one of {', '.join(VARIANTS)}")
+    if vessel != "lcca" or variant == "ordinary":
+        return vessel
+    return {"common_origin": "lcca_common_origin", "lcca_from_bct": "lcca_from_bct"}[variant]
 
 
 def success_by_target(scores: pl.DataFrame, vessels: pl.DataFrame, reachable: set[tuple[int, str]],
@@ -105,7 +111,7 @@ def success_by_target(scores: pl.DataFrame, vessels: pl.DataFrame, reachable: se
     tallies: dict[str, Counter[str]] = {}
     joined = scores.select("episode", "success").join(vessels, on="episode")
     for success, arch_seed, vessel in joined.select("success", "arch_seed", "vessel").iter_rows():
-        label = target_label(vessel, bool(_arch_row(arch_table, arch_seed)["bovine"]))
+        label = target_label(vessel, _arch_row(arch_table, arch_seed)["variant"])
         proven, succeeded = int((arch_seed, vessel) in reachable), int(bool(success))
         tallies.setdefault(label, Counter()).update(episodes=1, successes=succeeded, proven=proven,
                                                     proven_successes=proven * succeeded)
@@ -151,15 +157,11 @@ def size_class(size_mm: float) -> str:
     return "small" if size_mm < small else "large" if size_mm >= large else "medium"
 
 
-def _label(value: Any) -> str:
-    return str(value).lower() if isinstance(value, bool) else str(value)
-
-
 def success_by(rows: list[dict[str, Any]], group: str) -> dict[str, dict[str, float]]:
-    """``{controller: {group value: success rate over its episodes}}``; group ``arch_type``, ``bovine`` or ``size``."""
+    """``{controller: {group value: success rate over its episodes}}``; group ``arch_type``, ``variant`` or ``size``."""
     out: dict[str, dict[str, list[int]]] = {}
     for row in rows:
-        value = size_class(row["size_mm"]) if group == "size" else _label(row[group])
+        value = size_class(row["size_mm"]) if group == "size" else str(row[group])
         counts = out.setdefault(row["controller"], {}).setdefault(value, [0, 0])
         counts[0] += row["successes"]
         counts[1] += row["episodes"]
@@ -172,7 +174,7 @@ def per_arch_csv(rows: list[dict[str, Any]]) -> str:
     writer.writerow(PER_ARCH_COLUMNS)
     for row in rows:
         writer.writerow([f"{row[c]:.6f}" if isinstance(row[c], float) and c != "size_mm" else
-                         str(row[c]).lower() if c == "bovine" else row[c] for c in PER_ARCH_COLUMNS])
+                         row[c] for c in PER_ARCH_COLUMNS])
     return out.getvalue()
 
 
@@ -180,9 +182,9 @@ def study_metrics(blocks: Mapping[str, Mapping[str, Any]], rows: list[dict[str, 
                   by_target: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """``reports/generalisation/criteria.json``: one criteria block per controller, success by type and size,
     and by target branch where ``by_target`` gives it (:func:`success_by_target`, per controller)."""
-    by_type, by_size, by_bovine = (success_by(rows, g) for g in ("arch_type", "size", "bovine"))
+    by_type, by_size, by_variant = (success_by(rows, g) for g in ("arch_type", "size", "variant"))
     return {name: {**block, "success_by_arch_type": by_type[name], "success_by_size": by_size[name],
-                   "success_by_bovine": by_bovine[name],
+                   "success_by_variant": by_variant[name],
                    **({"success_by_target": dict(by_target[name])} if by_target and name in by_target else {}),
                    "arches_fully_solved": sum(r["successes"] == r["episodes"] for r in rows if r["controller"] == name)}
             for name, block in blocks.items()}
@@ -201,7 +203,7 @@ def plot_success_by_arch(metrics: Mapping[str, Mapping[str, Any]], path: str | P
     arches = max(block["arches"] for block in metrics.values())
     small, large = SIZE_BINS_MM
     panels = [("success_by_arch_type", list(ARCH_TYPES), "arch type", list(ARCH_TYPES)),
-              ("success_by_bovine", ["false", "true"], "variant", ["ordinary", "bovine"]),
+              ("success_by_variant", list(VARIANTS), "branching pattern", [VARIANT_NAMES[v] for v in VARIANTS]),
               ("success_by_size", ["small", "medium", "large"], "outer width 2R + D",
                [f"< {small:.0f} mm", f"{small:.0f}-{large:.0f} mm", f">= {large:.0f} mm"])]
     fig, axes = plt.subplots(1, len(panels), figsize=(15, 4.4))
@@ -230,18 +232,20 @@ def _percent(value: float | None) -> str:
 
 def readme_section(metrics: Mapping[str, Mapping[str, Any]]) -> str:
     """The README's table of the test results (``reports/generalisation/criteria.json``)."""
-    lines = ["| controller | success [95% CI] | on proven branches | type I / II / III | bovine | "
+    variants = " / ".join(VARIANT_NAMES[v] for v in VARIANTS)
+    lines = [f"| controller | success [95% CI] | on proven branches | type I / II / III | {variants} | "
              "small / medium / large | mean / max force [mN] | arches with every episode reached |",
              "|---|---|---|---|---|---|---|---|"]
     for name, block in metrics.items():
         lo, hi = block["success_rate_ci95"]
         types = " / ".join(_percent(block["success_by_arch_type"].get(t)) for t in ARCH_TYPES)
+        by_variant = " / ".join(_percent(block["success_by_variant"].get(v)) for v in VARIANTS)
         sizes = " / ".join(_percent(block["success_by_size"].get(s)) for s in ("small", "medium", "large"))
         proven = block["success_rate_proven_reachable"]
         proven_cell = "–" if proven is None else f"{100 * proven:.1f}% of {block['episodes_proven_reachable']}"
         lines.append(f"| {name} | {100 * block['success_rate']:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] | {proven_cell} | "
                      f"{types} | "
-                     f"{_percent(block['success_by_bovine'].get('true'))} | {sizes} | "
+                     f"{by_variant} | {sizes} | "
                      f"{block['mean_contact_force_mN']:.2f} / {block['max_contact_force_mN']:.2f} | "
                      f"{block['arches_fully_solved']} of {block['arches']} |")
     return "\n".join(lines) + "\n"
