@@ -7,9 +7,9 @@ family:
     I: [0.3, 1.0]
     II: [1.0, 2.0]
     III: [2.0, 3.0]
-  variant_shares:                                # the two bovine forms; the rest are ordinary
-    common_origin: 0.25                          #   BCT and LCCA from one ostium
-    lcca_from_bct: 0.07                          #   LCCA from the BCT
+  variant_shares:                                # the two bovine forms; the rest are ordinary. The committed
+    common_origin: 0.0                           #   study's family (its whole bovine share as the rarer form);
+    lcca_from_bct: 0.25                          #   by angiogram shares: common_origin 0.25, lcca_from_bct 0.07
   arch_radius_mm: [24.0, 36.0]                   # phantom: 30
   aorta_diameter_mm: [15.0, 21.0]                # phantom: 18
   branch_diameter_scale: [0.85, 1.15]

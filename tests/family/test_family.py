@@ -14,7 +14,8 @@ from pydantic import ValidationError
 
 from guidewire.config import ConfigError, Params
 from guidewire.family import ArchSets, FamilyConfig, bct_drop_lcca_diameters, draw_arch
-from guidewire.family.anatomy import _draw_geometry, _draw_type
+from guidewire.family.anatomy import COMMON_OSTIUM_VESSELS, _check_branches_part, _draw_geometry, _draw_type
+from guidewire.geometry import build_arch
 from guidewire.family.sets import FamilySets
 
 SETS = ArchSets.model_validate({"training": {"first_seed": 0, "count": 200},
@@ -95,6 +96,27 @@ def test_each_variant_builds_its_branching_pattern(params: Params):
                          geometry.aorta.descending_length_mm
                          + radius * math.sin(math.radians(lcca_cfg.arch_angle_deg))]
         assert ends[0] == pytest.approx(ends[1], abs=1e-6), draw.seed
+
+
+def test_only_the_common_ostium_may_touch_at_the_origins(params: Params):
+    """Seed 200017's first draw as the study's family draws it (LCCA from the BCT) has the BCT and the LSA
+    opening less than their mean diameter apart: refused, and drawn again, unless those two vessels are
+    the declared common ostium (then the same arch passes the check)."""
+    rng = np.random.default_rng(200_017)
+    cfg = FamilyConfig(variant_shares={"lcca_from_bct": 0.25})
+    arch_type, variant = _draw_type(cfg, rng)
+    assert variant == "lcca_from_bct"
+    geometry, _ = _draw_geometry(params.geometry, cfg, rng, arch_type, variant)
+    arch = build_arch(geometry)
+    graph = arch.centerlines
+    bct, lsa = (graph.edges[graph.edge_index(v)] for v in ("bct", "lsa"))
+    assert np.linalg.norm(graph.node_points[bct.start] - graph.node_points[lsa.start]) < (
+        bct.diameter_mm + lsa.diameter_mm) / 2
+    with pytest.raises(ConfigError, match="the lumens of bct and lsa touch"):
+        _check_branches_part(arch)
+    with pytest.raises(ConfigError, match="the lumens of bct and lsa touch"):
+        _check_branches_part(arch, COMMON_OSTIUM_VESSELS)
+    _check_branches_part(arch, frozenset({"bct", "lsa"}))
 
 
 def test_variants_keep_their_shares(params: Params):

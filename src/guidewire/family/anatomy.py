@@ -45,6 +45,8 @@ VARIANTS = ("ordinary", "common_origin", "lcca_from_bct")
 COMMON_OSTIUM_OFFSET = 0.25
 """In the common-origin form the LCCA's centerline leaves the arch this fraction of the BCT's and the
 LCCA's summed diameters from the BCT's (half of where two separate openings would just touch)."""
+COMMON_OSTIUM_VESSELS = frozenset({"bct", "lcca"})
+"""The two vessels of the common-origin form's one ostium."""
 DIRECTION_FOLLOWS_ORIGIN = 0.4
 """A branch's direction turns by this fraction of how far its origin moves along the arch (the phantom:
 BCT at 140 deg leaves at 110 deg, LSA at 65 deg at 65 deg)."""
@@ -240,17 +242,16 @@ JUNCTION_CLEARANCE = 2.5
 """Near a shared junction two branches may touch: the check skips this many of the larger diameter."""
 
 
-def _check_branches_part(arch: Arch) -> None:
-    """Two branches may touch only at a junction or an ostium they share (origins less than their mean
-    diameter apart, the common-origin form): elsewhere their lumens stay apart by :data:`PARTING_MM` (no
-    loop in the lumen, no vessel running into another)."""
+def _check_branches_part(arch: Arch, common_ostium: frozenset[str] = frozenset()) -> None:
+    """Two branches may touch only at a junction they share, or at their origins if they are the two
+    vessels of ``common_ostium``: elsewhere their lumens stay apart by :data:`PARTING_MM` (no loop in the
+    lumen, no vessel running into another)."""
     graph = arch.centerlines
     branches = [e for e in graph.edges if e.vessel != "aorta"]
     for i, a in enumerate(branches):
         for b in branches[i + 1:]:
             shared = {a.start, a.end} & {b.start, b.end}
-            origins_apart_mm = float(np.linalg.norm(graph.node_points[a.start] - graph.node_points[b.start]))
-            if origins_apart_mm < (a.diameter_mm + b.diameter_mm) / 2:
+            if {a.vessel, b.vessel} == common_ostium:
                 shared |= {a.start, b.start}
             trim = JUNCTION_CLEARANCE * max(a.diameter_mm, b.diameter_mm) if shared else 0.0
             line_a, line_b = (_away_from(e, shared, trim) for e in (a, b))
@@ -283,7 +284,7 @@ def draw_arch(base: GeometryConfig, cfg: FamilyConfig, seed: int) -> ArchDraw:
         try:
             geometry, drop = _draw_geometry(base, cfg, rng, arch_type, variant)
             arch = build_arch(geometry)
-            _check_branches_part(arch)
+            _check_branches_part(arch, COMMON_OSTIUM_VESSELS if variant == "common_origin" else frozenset())
         except ConfigError as exc:
             reasons.append(str(exc))
             continue
