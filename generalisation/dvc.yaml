@@ -118,6 +118,8 @@ stages:
       - src/guidewire/family/sets.py
       - src/guidewire/family/config.py
       - src/guidewire/family/env.py
+      - src/guidewire/criteria.py
+      - src/guidewire/family/results.py
       - src/guidewire/family/reach.py
       - src/guidewire/family/report.py
     params:
