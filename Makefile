@@ -8,9 +8,15 @@ STAMP := $(VENV)/.installed
 
 setup: $(STAMP)
 
+# uv installs the locked packages in parallel (about half a minute here, where pip took five); it does not read
+# pip's configuration, so a local wheel directory that pip is given (PIP_FIND_LINKS) is passed on.
+UV_VERSION := 0.13.15
+FIND_LINKS := $(foreach dir,$(PIP_FIND_LINKS),--find-links $(dir))
+
 $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --disable-pip-version-check -q -r requirements.lock
+	$(BIN)/pip install --disable-pip-version-check -q uv==$(UV_VERSION)
+	$(BIN)/uv pip install --python $(BIN)/python -q $(FIND_LINKS) -r requirements.lock
 	$(BIN)/pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
