@@ -8,15 +8,17 @@ STAMP := $(VENV)/.installed
 
 setup: $(STAMP)
 
-# uv installs the locked packages in parallel (about half a minute here, where pip took five); it does not read
-# pip's configuration, so a local wheel directory that pip is given (PIP_FIND_LINKS) is passed on.
+# uv installs the locked packages in parallel (under two minutes here, where pip took five); it does not read
+# pip's configuration, so a local wheel directory that pip is given (PIP_FIND_LINKS) is passed on. It compiles
+# the bytecode at install as pip does: where PYTHONDONTWRITEBYTECODE is set, no process would ever cache it,
+# and every stage of the pipeline would import torch and its company from source (twice the test time).
 UV_VERSION := 0.13.15
 FIND_LINKS := $(foreach dir,$(PIP_FIND_LINKS),--find-links $(dir))
 
 $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --disable-pip-version-check -q uv==$(UV_VERSION)
-	$(BIN)/uv pip install --python $(BIN)/python -q $(FIND_LINKS) -r requirements.lock
+	$(BIN)/uv pip install --python $(BIN)/python -q --compile-bytecode $(FIND_LINKS) -r requirements.lock
 	$(BIN)/pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

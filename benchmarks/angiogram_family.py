@@ -18,7 +18,6 @@ variant, by target branch (the LCCA apart per form) and by arch type, with 95% W
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
@@ -32,6 +31,7 @@ from gymnasium.wrappers import TimeLimit
 from _generalists import report
 from guidewire.config import Params, load_params
 from guidewire.control.training import load_policy, mean_action
+from guidewire.criteria import wilson_interval
 from guidewire.env.heuristic import heuristic_policy
 from guidewire.family.config import StudyConfig, load_study
 from guidewire.family.evaluation import HeldOutArchEnv, reward_of
@@ -97,20 +97,10 @@ def reach_arches(job: tuple[str, str, int, int, list[int]]) -> dict[tuple[int, s
     return proven
 
 
-def wilson(successes: int, n: int) -> list[float]:
-    """95% Wilson interval of a rate [fraction]."""
-    if n == 0:
-        return [math.nan, math.nan]
-    z, p = 1.959964, successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return [round(centre - half, 4), round(centre + half, 4)]
-
-
 def rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
     wins = sum(r["success"] for r in rows)
     return {"episodes": len(rows), "success": round(wins / len(rows), 4) if rows else None,
-            "ci95": wilson(wins, len(rows))}
+            "ci95": [round(bound, 4) for bound in wilson_interval(wins, len(rows))] if rows else None}
 
 
 def grouped(rows: list[dict[str, Any]], key) -> dict[str, Any]:

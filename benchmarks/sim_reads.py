@@ -13,7 +13,10 @@ form in pymunk 7.4 (``pymunk.batch``), prototyped here as ``WireSim`` subclasses
   substeps of a control step, the buffer holds everything the callbacks saw, and one numpy pass per control
   step turns it into the same ``StepResult`` fields. pymunk keeps its arbiters in a hash set (the batch
   order) and calls the callbacks in solver order, so the sums of a substep add the same impulses in
-  another order: equal to rounding, not bit for bit, so adopting it means re-running every training.
+  another order: equal to rounding, not bit for bit, so adopting it means re-running every training. The
+  hash set is keyed by the shapes' addresses, so its order changes from process to process: summed in
+  that order, the forces' last bits would too (training would not repeat itself). The readout sums in a
+  canonical order (substep, element, magnitude), and ``--determinism`` checks it across processes.
 - **Contact points** (``ArbiterPointsSim``, on top): today each touching element's contact point is the wall
   point nearest to it at the end of the step (a shapely nearest-point query per step). The arbiters carry
   the solver's own contact points; this variant takes the wall-side point of each element's last contact in
@@ -30,15 +33,20 @@ Two checks and a timing, on heuristic rollouts that reach the branches (as ``sim
    the quartiles of the per-episode ratios as their spread; and for no contact readout at all (no forces
    and so no contact points: a floor, not a target).
 
+3. Determinism: a digest of every step's forces, contact points and wire points from two fresh processes
+   per variant (different addresses) must agree.
+
     .venv/bin/python benchmarks/sim_reads.py [--episodes 10] [--repeats 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import statistics
+import subprocess
 import sys
 import time
 
@@ -70,8 +78,9 @@ class BatchedContactReadout:
     ``peak_force_uN`` tally the whole control step in one pass.
     """
 
-    def __init__(self, space_of, with_points: bool = False) -> None:
+    def __init__(self, space_of, with_points: bool = False, canonical_order: bool = True) -> None:
         self._space_of = space_of
+        self._canonical_order = canonical_order
         self._fields = ARBITER_POINT_FIELDS if with_points else ARBITER_FIELDS
         self._floats = 6 if with_points else 2
         self._buffer = pymunk.batch.Buffer()
@@ -138,6 +147,12 @@ class BatchedContactReadout:
         wire_body = bodies[:, 0] + bodies[:, 1] - np.uintp(self._space_of().static_body.id)
         element = elements[np.searchsorted(ids, wire_body)]
         substep = np.repeat(np.arange(len(self._substep_dt_s)), np.diff(self._substep_ends))
+        # pymunk's arbiter hash set is keyed by shape addresses, so its order (and the rounding of sums in it)
+        # changes from process to process: sum in a canonical order instead (substep, element, magnitude)
+        if self._canonical_order:
+            canonical = np.lexsort((magnitude, element, substep))
+            bodies, floats, magnitude = bodies[canonical], floats[canonical], magnitude[canonical]
+            element, substep = element[canonical], substep[canonical]
         forces = np.bincount(substep, weights=magnitude, minlength=len(self._substep_dt_s)) / np.asarray(self._substep_dt_s)
         peak = float(forces.max()) if np.isfinite(forces).all() else math.nan
         if self._floats == 6:
@@ -145,7 +160,8 @@ class BatchedContactReadout:
         return np.bincount(element, weights=magnitude), peak
 
     def _last_wall_points(self, bodies, floats, magnitude, element) -> dict[int, np.ndarray]:
-        """Per element that touched: the wall-side point of its last contact in the step [mm]."""
+        """Per element that touched: the wall-side point of its last contact in the step [mm] (in the
+        canonical order: its strongest contact of the last substep it touched in)."""
         touching = np.flatnonzero(magnitude > 0)[::-1]  # last first
         elements, first = np.unique(element[touching], return_index=True)
         rows = touching[first]
@@ -238,10 +254,12 @@ class BatchedReadoutSim(BatchedElementsSim):
     """``BatchedElementsSim`` with the batched contact readout and no collision callbacks (same solver)."""
 
     solver_contact_points = False
+    canonical_order = True
 
     def _lay_initial_wire(self) -> None:
         # replaces reset()'s callback recorder
-        self._contacts = BatchedContactReadout(lambda: self._space, with_points=self.solver_contact_points)
+        self._contacts = BatchedContactReadout(lambda: self._space, with_points=self.solver_contact_points,
+                                               canonical_order=self.canonical_order)
         super()._lay_initial_wire()
 
     def _new_element(self, length_mm: float, center: np.ndarray, angle_rad: float) -> pymunk.Body:
@@ -249,6 +267,12 @@ class BatchedReadoutSim(BatchedElementsSim):
         body = super()._new_element(length_mm, center, angle_rad)
         self._contacts.register(body.id, len(self._bodies))
         return body
+
+
+class HashOrderReadoutSim(BatchedReadoutSim):
+    """``BatchedReadoutSim`` summing in pymunk's hash-set order: shows why the canonical order is needed."""
+
+    canonical_order = False
 
 
 class ArbiterPointsSim(BatchedReadoutSim):
@@ -278,7 +302,8 @@ SIMS = {"today": WireSim, "batched_elements": BatchedElementsSim, "batched_eleme
 
 def make_env(params, readout: str) -> AorticArchEnv:
     env = AorticArchEnv(params=params)
-    env.sim = SIMS[readout](Vessel.from_arch(env.arch), params.sim)
+    sim = HashOrderReadoutSim if readout == "hash_order_contacts" else SIMS[readout]
+    env.sim = sim(Vessel.from_arch(env.arch), params.sim)
     return env
 
 
@@ -337,6 +362,32 @@ def agreement(params, variant: str, seeds: list[int]) -> dict[str, float | int |
     }
 
 
+def readout_digest(params, variant: str, seeds: list[int]) -> str:
+    """sha256 over every step's forces, contact points and valve flag of heuristic episodes on ``variant``."""
+    env, digest = make_env(params, variant), hashlib.sha256()
+    for seed in seeds:
+        env.reset(seed=seed)
+        controller = HeuristicController(env)
+        for _ in range(params.env.max_episode_steps):
+            _, _, terminated, truncated, _ = env.step(controller.act())
+            r = env.last_step_result
+            for values in ([r.contact_force_uN, r.peak_contact_force_uN, r.valve_contact], r.contact_forces_uN,
+                           r.contact_points_mm, env.sim.wire_points):
+                digest.update(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+            if terminated or truncated:
+                break
+    return digest.hexdigest()
+
+
+def determinism(args: argparse.Namespace) -> dict[str, bool]:
+    """Whether two fresh processes (other addresses) give every variant the same readout digest."""
+    def digest(variant: str) -> str:
+        command = [sys.executable, __file__, "--params", args.params, "--episodes", str(args.episodes),
+                   "--digest", variant]
+        return subprocess.run(command, check=True, capture_output=True, text=True).stdout.strip()
+    return {name: digest(name) == digest(name) for name in (*SIMS, "hash_order_contacts")}
+
+
 def timed_episode(env: AorticArchEnv, seed: int, max_steps: int) -> tuple[int, float]:
     """(control steps, seconds inside ``env.step``) of one heuristic episode."""
     env.reset(seed=seed)
@@ -358,9 +409,14 @@ def main() -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=5, help="alternated timing rounds per variant")
+    parser.add_argument("--digest", choices=(*SIMS, "hash_order_contacts"), help="print the readout digest of one variant and stop")
     args = parser.parse_args()
     params = load_params(args.params)
     seeds = list(range(args.episodes))
+    if args.digest:
+        print(readout_digest(params, args.digest, seeds))
+        return
+    same_in_two_processes = determinism(args)
     checked = {name: agreement(params, name, seeds) for name in SIMS if name not in ("today", "no_contact_readout")}
     envs = {name: make_env(params, name) for name in SIMS}
     steps = {name: 0 for name in SIMS}
@@ -380,6 +436,7 @@ def main() -> None:
     print(json.dumps({
         "episodes": args.episodes,
         "agreement_with_today": checked,
+        "same_readout_in_two_processes": same_in_two_processes,
         "control_steps_per_s": {name: round(value, 1) for name, value in median.items()},
         "control_steps_per_s_rounds": {name: [round(v, 1) for v in values] for name, values in per_repeat.items()},
         "control_steps_per_s_over_all_rounds": {name: round(value, 1) for name, value in total_speed.items()},
