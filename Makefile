@@ -48,7 +48,8 @@ readme: setup
 	$(BIN)/python pipeline/readme.py
 
 # The tests on two workers (pytest-xdist, groups and order in tests/conftest.py): the tests that read the tiny
-# pipeline in two groups, each built once by its worker, the other tests module by module.
+# pipeline in two groups (the pipeline built once, by the first worker to need it; the other worker meanwhile runs
+# the DVC stage tests), the other tests module by module.
 test: setup
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest -n 2 --dist loadgroup --no-loadscope-reorder --durations=20
 

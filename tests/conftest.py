@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from guidewire.config import Params, load_params
 from guidewire.geometry import Arch, build_arch
@@ -27,14 +29,17 @@ def _xdist_group(item: pytest.Item) -> str:
     return str(item.path)  # a module's fixtures are built once
 
 
-# Where each tiny-pipeline group starts; the other tests follow (rank 2 and 3).
-TINY_GROUP_RANKS = {"tiny_pipeline:studies": 0, "tiny_pipeline:main": 1}
-
-
 def _start_rank(item: pytest.Item) -> int:
-    """The longest groups first, so that no long one is left for the end: the two tiny-pipeline groups, then
-    the pipeline tests at the top of tests/ (DVC stages), then the parts' own tests."""
-    return TINY_GROUP_RANKS.get(_xdist_group(item), 2 if item.path.parent.name == "tests" else 3)
+    """The order in which the groups are handed out. The main tiny-pipeline group first: its worker builds the
+    pipeline (a few minutes) that both groups read. The other worker meanwhile runs the pipeline tests at the top
+    of tests/ (DVC stages, about as long as the build), then the studies group on the finished pipeline; the
+    parts' own tests fill in after. So the pipeline is built once and no long group is left for the end."""
+    group = _xdist_group(item)
+    if group == "tiny_pipeline:main":
+        return 0
+    if group == "tiny_pipeline:studies":
+        return 2
+    return 1 if item.path.parent.name == "tests" else 3
 
 
 @pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
@@ -68,8 +73,36 @@ def project(tmp_path: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def tiny_pipeline(tmp_path_factory) -> Path:
-    """The whole pipeline (``dvc repro``) run once on TINY params in a throwaway repository."""
-    project = make_project(tmp_path_factory.mktemp("tiny_pipeline"), TINY)
-    dvc(project, "repro")
+def tiny_pipeline(tmp_path_factory, worker_id: str) -> Path:
+    """The whole pipeline (``dvc repro``) run on TINY params in a throwaway repository: built once per test run
+    (the first worker to need it builds it, the other waits for it), then copied for each worker, whose tests
+    may re-run stages in their copy."""
+    if worker_id == "master":  # no xdist: nothing to share
+        project = make_project(tmp_path_factory.mktemp("tiny_pipeline"), TINY)
+        dvc(project, "repro")
+        return project
+    shared = _shared_tiny_pipeline(tmp_path_factory.getbasetemp().parent)  # the run's folder, shared by the workers
+    project = tmp_path_factory.mktemp("tiny_pipeline") / "project"
+    shutil.copytree(shared, project, symlinks=True)
+    return project
+
+
+def _shared_tiny_pipeline(run_root: Path) -> Path:
+    """The tiny pipeline in ``run_root``, built by whichever worker gets the lock first. A failed build is
+    recorded, so the other worker fails at once with its message instead of building it again."""
+    project = run_root / "tiny_pipeline"
+    built, failure = run_root / "tiny_pipeline.built", run_root / "tiny_pipeline.failed"
+    with FileLock(run_root / "tiny_pipeline.lock"):
+        if failure.exists():
+            raise AssertionError(f"the shared tiny pipeline failed to build in the other worker:\n{failure.read_text()}")
+        if not built.exists():
+            shutil.rmtree(project, ignore_errors=True)
+            project.mkdir()
+            try:
+                make_project(project, TINY)
+                dvc(project, "repro")
+            except AssertionError as error:
+                failure.write_text(str(error))
+                raise
+            built.touch()
     return project
