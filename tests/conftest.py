@@ -73,11 +73,11 @@ def project(tmp_path: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def tiny_pipeline(tmp_path_factory, worker_id: str) -> Path:
+def tiny_pipeline(tmp_path_factory) -> Path:
     """The whole pipeline (``dvc repro``) run on TINY params in a throwaway repository: built once per test run
     (the first worker to need it builds it, the other waits for it), then copied for each worker, whose tests
     may re-run stages in their copy."""
-    if worker_id == "master":  # no xdist: nothing to share
+    if "PYTEST_XDIST_WORKER" not in os.environ:  # one process: nothing to share
         project = make_project(tmp_path_factory.mktemp("tiny_pipeline"), TINY)
         dvc(project, "repro")
         return project
