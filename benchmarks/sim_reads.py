@@ -16,7 +16,7 @@ form in pymunk 7.4 (``pymunk.batch``), prototyped here as ``WireSim`` subclasses
   another order: equal to rounding, not bit for bit, so adopting it means re-running every training. The
   hash set is keyed by the shapes' addresses, so its order changes from process to process: summed in
   that order, the forces' last bits would too (training would not repeat itself). The readout sums in a
-  canonical order (substep, element, magnitude), and ``--determinism`` checks it across processes.
+  canonical order (substep, element, magnitude), and every run checks it across processes (``--digest``).
 - **Contact points** (``ArbiterPointsSim``, on top): today each touching element's contact point is the wall
   point nearest to it at the end of the step (a shapely nearest-point query per step). The arbiters carry
   the solver's own contact points; this variant takes the wall-side point of each element's last contact in
@@ -298,12 +298,13 @@ class NoReadoutSim(WireSim):
 SIMS = {"today": WireSim, "batched_elements": BatchedElementsSim, "batched_elements_and_contacts": BatchedReadoutSim,
         "batched_with_solver_contact_points": ArbiterPointsSim, "no_contact_readout": NoReadoutSim}
 """The variants, timed in this order in every round."""
+DIGESTED_SIMS = {**SIMS, "hash_order_contacts": HashOrderReadoutSim}
+"""The variants whose readout digest is compared across processes: the timed ones and the hash-set order."""
 
 
 def make_env(params, readout: str) -> AorticArchEnv:
     env = AorticArchEnv(params=params)
-    sim = HashOrderReadoutSim if readout == "hash_order_contacts" else SIMS[readout]
-    env.sim = sim(Vessel.from_arch(env.arch), params.sim)
+    env.sim = DIGESTED_SIMS[readout](Vessel.from_arch(env.arch), params.sim)
     return env
 
 
@@ -385,7 +386,7 @@ def determinism(args: argparse.Namespace) -> dict[str, bool]:
         command = [sys.executable, __file__, "--params", args.params, "--episodes", str(args.episodes),
                    "--digest", variant]
         return subprocess.run(command, check=True, capture_output=True, text=True).stdout.strip()
-    return {name: digest(name) == digest(name) for name in (*SIMS, "hash_order_contacts")}
+    return {name: digest(name) == digest(name) for name in DIGESTED_SIMS}
 
 
 def timed_episode(env: AorticArchEnv, seed: int, max_steps: int) -> tuple[int, float]:
@@ -409,7 +410,7 @@ def main() -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=5, help="alternated timing rounds per variant")
-    parser.add_argument("--digest", choices=(*SIMS, "hash_order_contacts"), help="print the readout digest of one variant and stop")
+    parser.add_argument("--digest", choices=DIGESTED_SIMS, help="print the readout digest of one variant and stop")
     args = parser.parse_args()
     params = load_params(args.params)
     seeds = list(range(args.episodes))

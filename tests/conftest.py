@@ -78,12 +78,17 @@ def tiny_pipeline(tmp_path_factory) -> Path:
     (the first worker to need it builds it, the other waits for it), then copied for each worker, whose tests
     may re-run stages in their copy."""
     if "PYTEST_XDIST_WORKER" not in os.environ:  # one process: nothing to share
-        project = make_project(tmp_path_factory.mktemp("tiny_pipeline"), TINY)
-        dvc(project, "repro")
-        return project
+        return _built_tiny_pipeline(tmp_path_factory.mktemp("tiny_pipeline"))
     shared = _shared_tiny_pipeline(tmp_path_factory.getbasetemp().parent)  # the run's folder, shared by the workers
     project = tmp_path_factory.mktemp("tiny_pipeline") / "project"
     shutil.copytree(shared, project, symlinks=True)
+    return project
+
+
+def _built_tiny_pipeline(folder: Path) -> Path:
+    """``folder`` made a pipeline repository on TINY params, with ``dvc repro`` run in it."""
+    project = make_project(folder, TINY)
+    dvc(project, "repro")
     return project
 
 
@@ -99,8 +104,7 @@ def _shared_tiny_pipeline(run_root: Path) -> Path:
             shutil.rmtree(project, ignore_errors=True)
             project.mkdir()
             try:
-                make_project(project, TINY)
-                dvc(project, "repro")
+                _built_tiny_pipeline(project)
             except AssertionError as error:
                 failure.write_text(str(error))
                 raise
