@@ -22,15 +22,14 @@ from tqdm import tqdm
 
 from guidewire.config import load_params
 from guidewire.family.config import load_study
-from guidewire.family.reach import reach_arch, verify
+from guidewire.family.reach import METHODS, reach_arch, reached_by_target, verify
 from guidewire.family.report import read_arch_rows
-from guidewire.family.results import TARGET_LABELS, target_label
 from guidewire.geometry import load_arch
 from guidewire.io import staged_outputs
 from guidewire.recording.parallel import spawn_pool
 
-TABLE_COLUMNS = ("set", "arch_seed", "arch_type", "variant", "vessel", "reached", "verified", "attempts", "steps",
-                 "covered_fraction")
+TABLE_COLUMNS = ("set", "arch_seed", "arch_type", "variant", "vessel", "reached", "verified", "method", "attempts",
+                 "search_steps", "steps", "covered_fraction")
 
 
 def _arch_task(task: tuple[str, str, int, int]) -> tuple[int, list[dict[str, Any]]]:
@@ -49,16 +48,6 @@ def _mean(values: list[float]) -> float | None:
     return sum(values) / len(values) if values else None
 
 
-def _reached_by_target(rows: list[dict[str, Any]]) -> dict[str, list[int]]:
-    """``{target label: [branches reached, branches]}`` in table order, the LCCA apart by variant."""
-    counts: dict[str, list[int]] = {}
-    for r in rows:
-        tally = counts.setdefault(target_label(r["vessel"], r["variant"]), [0, 0])
-        tally[0] += int(r["verified"])
-        tally[1] += 1
-    return {label: counts[label] for label in TARGET_LABELS if label in counts}
-
-
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in dict.fromkeys(r["set"] for r in rows):
@@ -75,7 +64,8 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "unreached": [f"{r['arch_seed']}:{r['vessel']}" for r in mine if not r["verified"]],
             "by_vessel": {v: sum(r["verified"] for r in mine if r["vessel"] == v) / sum(r["vessel"] == v for r in mine)
                           for v in sorted({r["vessel"] for r in mine})},
-            "by_target": _reached_by_target(mine),
+            "by_target": reached_by_target(mine),
+            "proven_by_method": {m: sum(r["verified"] and r["method"] == m for r in mine) for m in METHODS},
         }
     return out
 
@@ -107,8 +97,9 @@ def main() -> None:
                 proofs[str(seed)] = results
                 for r in results:
                     rows.append({"set": name, "arch_seed": seed, **info[seed], "vessel": r["vessel"],
-                                 "reached": r["reached"], "verified": r["verified"], "attempts": r["attempts"],
-                                 "steps": r["steps"], "covered_fraction": r["covered_fraction"]})
+                                 "reached": r["reached"], "verified": r["verified"],
+                                 "method": r["method"] or "", "attempts": r["attempts"],
+                                 "search_steps": r["search_steps"], "steps": r["steps"], "covered_fraction": r["covered_fraction"]})
             (tmp / f"{name}.json").write_text(json.dumps(proofs) + "\n")
     table = io.StringIO()
     writer = csv.writer(table, lineterminator="\n")

@@ -102,4 +102,5 @@ def test_criteria_table_and_figure(study_project: Path):
     assert (study_project / "reports/figures/generalisation.png").read_bytes()[:4] == b"\x89PNG"
     reach = json.loads((study_project / "reports/generalisation/reachability.json").read_text())
     assert reach["test"]["arches"] == 3 and reach["test"]["branches"] == 15
+    assert sum(reach["test"]["proven_by_method"].values()) == reach["test"]["branches_reached"]
     assert dvc(study_project, "status", "generalisation/dvc.yaml").stdout.strip().lower().endswith("up to date.")
