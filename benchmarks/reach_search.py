@@ -23,10 +23,19 @@ import torch
 
 from guidewire.config import load_params
 from guidewire.env import AorticArchEnv
-from guidewire.family.reach import CELL_MM, EXPLORE_STEPS, HEURISTIC_SHARE, ArchiveSearch, distal_target, \
-    reached_by_target, verify
+from guidewire.family.reach import CELL_MM, DISTAL_INSET_MM, EXPLORE_STEPS, HEURISTIC_SHARE, ArchiveSearch, \
+    distal_target, reached_by_target, verify
 from guidewire.family.report import read_arch_rows
 from guidewire.geometry import load_arch
+
+
+def _depth(search: ArchiveSearch, edge: int, target_s_mm: float) -> dict[str, float | None]:
+    """How far along the target's centerline edge the search got: the deepest arc length [mm] of an archived
+    cell nearest that edge (its path length to the target subtracted from the target's), None if none was."""
+    on_edge = [c.pathlength_mm for key, c in search.archive.items() if key[0] == edge]
+    return {"target_s_mm": round(target_s_mm, 1),
+            "deepest_s_mm": round(target_s_mm - min(on_edge), 1) if on_edge else None,
+            "closest_pathlength_mm": round(min(c.pathlength_mm for c in search.archive.values()), 1)}
 
 
 def unproven(summary_path: Path, name: str) -> list[str]:
@@ -68,7 +77,8 @@ def main() -> None:
                "vessel": vessel,
                "proven": bool(actions is not None and verify(params, arch, proof)),
                "proof_steps": None if actions is None else len(actions), "search_steps": search.steps,
-               "cells": len(search.archive), "seconds": round(time.perf_counter() - t0, 1)}
+               "cells": len(search.archive), **_depth(search, region.edge, region.s_max_mm - DISTAL_INSET_MM),
+               "seconds": round(time.perf_counter() - t0, 1)}
         rows.append(row)
         print(json.dumps(row), flush=True)
     by_target = reached_by_target(rows, proven_key="proven")
