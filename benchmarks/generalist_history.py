@@ -1,16 +1,18 @@
 """Does a history of observations, other route points, or a wider network help a generalist? Trains one
 generalist of the study with the last ``k`` observations stacked (gymnasium's FrameStackObservation,
 flattened: k times the observation's size; ``--history 1``: the study's own observation), optionally other
-route points (``--route-ahead-mm``, none for the tracking observation alone) and other hidden layers
-(``--net-arch``) on the training arches, the checkpoint-selection evaluation on the selection arches
-exactly as the study's runs, and prints one JSON object: the selection curve beside the committed run's
-curve of the same generalist (``reports/generalisation/curves/<name>.csv``), the same seed, settings and
-evaluation episodes. A benchmark, not a stage: its run directory is a throwaway one.
+route points (``--route-ahead-mm``, none for the tracking observation alone), other hidden layers
+(``--net-arch``) or another force weight of its reward (``--force-per-uN``) on the training arches, the
+checkpoint-selection evaluation on the selection arches exactly as the study's runs, and prints one JSON
+object: the selection curve beside the committed run's curve of the same generalist
+(``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation episodes. A
+benchmark, not a stage: its run directory is a throwaway one.
 
     .venv/bin/python benchmarks/generalist_history.py --name generalist_baseline --history 4 --steps 120000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --net-arch 256 256 --steps 120000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --route-ahead-mm --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --seed 1 --steps 200000
+    .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-per-uN=-9.86e-7 --steps 200000
 """
 
 from __future__ import annotations
@@ -53,6 +55,8 @@ def main() -> None:
     parser.add_argument("--net-arch", type=int, nargs="+", default=None, help="hidden layers (default: params.yaml's)")
     parser.add_argument("--route-ahead-mm", type=float, nargs="*", default=None,
                         help="route point distances (default: the study's; none: no route points)")
+    parser.add_argument("--force-per-uN", type=float, default=None,
+                        help="force weight of the generalist's reward [1/uN] (default: its params.yaml controller's)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
@@ -65,12 +69,16 @@ def main() -> None:
     params = generalist_params(load_params(args.params), study)
     if args.net_arch:
         params = params.model_copy(update={"sac": params.sac.model_copy(update={"net_arch": args.net_arch})})
+    reward = study.generalists.controllers[args.name]
+    if args.force_per_uN is not None:
+        weights = params.controller(reward).model_copy(update={"force_per_uN": args.force_per_uN})
+        params = params.model_copy(update={"controllers": {**params.controllers, reward: weights}})
     training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
                            for s in ("training", "selection"))
     HistoryRun.history = args.history
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
-        run = HistoryRun(params, study.generalists.controllers[args.name], study, training, selection,
+        run = HistoryRun(params, reward, study, training, selection,
                          Path(workdir) / "run", "benchmark")
         metrics = run.train()
         rows = run.rows
@@ -80,6 +88,7 @@ def main() -> None:
         "route_ahead_mm": list(study.observation.route_ahead_mm),
         "observation_size": study.observation.size * args.history,
         "train_seed": study.generalists.train_seed,
+        "reward_weights": params.controller(reward).model_dump(mode="json"),
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},

@@ -145,12 +145,14 @@ stages:
     cmd: >-
       python pipeline/evaluate_test.py --controller ${item.controller} --params params.yaml
       --study generalisation/params.yaml --arches data/generalisation/arches
+      --reachability reports/generalisation/reachability.csv
       --generalist-models data/generalisation/models --fixed-models data/models
       --out data/generalisation/rollouts/${item.controller}
     deps:
       - pipeline/evaluate_test.py
       - pipeline/_cli.py
       - data/generalisation/arches
+      - reports/generalisation/reachability.csv
       - data/generalisation/models
       - src/guidewire/__init__.py
       - src/guidewire/config.py
@@ -168,6 +170,7 @@ stages:
       - src/guidewire/family/config.py
       - src/guidewire/family/env.py
       - src/guidewire/family/evaluation.py
+      - src/guidewire/family/proofs.py
     params:
       - params.yaml:
           - seed
@@ -191,12 +194,14 @@ stages:
     cmd: >-
       python pipeline/evaluate_test.py --controller ${item.controller} --params params.yaml
       --study generalisation/params.yaml --arches data/generalisation/arches
+      --reachability reports/generalisation/reachability.csv
       --generalist-models data/generalisation/models --fixed-models data/models
       --out data/generalisation/rollouts/${item.controller}
     deps:
       - pipeline/evaluate_test.py
       - pipeline/_cli.py
       - data/generalisation/arches
+      - reports/generalisation/reachability.csv
       - data/models
       - src/guidewire/__init__.py
       - src/guidewire/config.py
@@ -214,6 +219,7 @@ stages:
       - src/guidewire/family/config.py
       - src/guidewire/family/env.py
       - src/guidewire/family/evaluation.py
+      - src/guidewire/family/proofs.py
     params:
       - params.yaml:
           - seed
@@ -261,6 +267,7 @@ stages:
       - src/guidewire/family/config.py
       - src/guidewire/family/env.py
       - src/guidewire/family/evaluation.py
+      - src/guidewire/family/proofs.py
     params:
       - params.yaml:
           - seed

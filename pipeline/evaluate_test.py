@@ -1,8 +1,8 @@
 """Stage `evaluate_test@<controller>` (generalisation/dvc.yaml): one controller on every test arch.
 
 Every episode of test arch ``a`` goes to ``--out/<arch seed>.mcap`` (the first ``test.rerun_arches``
-arches also to ``.rrd``); the episode seeds are the same for every controller
-(:mod:`guidewire.family.evaluation`). Episodes run on ``evaluate.workers`` processes; the logs do not
+arches also to ``.rrd``); the episode seeds are the same for every controller, and the targets lie on the
+branches ``--reachability`` proves reachable (:mod:`guidewire.family.evaluation`). Episodes run on ``evaluate.workers`` processes; the logs do not
 depend on how many. The folder appears whole or not at all.
 """
 
@@ -18,7 +18,8 @@ import guidewire
 from guidewire.config import ConfigError, load_params
 from guidewire.control.runs import code_digest
 from guidewire.family.config import load_study
-from guidewire.family.evaluation import PerArchWriter, HeldOutSetup, model_path, reward_of, held_out_arch_files, episode_seeds
+from guidewire.family.evaluation import (PerArchWriter, HeldOutSetup, model_path, reward_of, held_out_arch_files,
+                                         episode_seeds, load_test_arches)
 from guidewire.geometry import load_arch
 from guidewire.recording import file_sha256
 from guidewire.recording.parallel import rollout_episodes_parallel
@@ -30,6 +31,8 @@ def main() -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--study", required=True)
     parser.add_argument("--arches", required=True, help="input: folder of <set>/<seed>.json")
+    parser.add_argument("--reachability", required=True,
+                        help="input: reports/generalisation/reachability.csv (targets only on proven branches)")
     parser.add_argument("--generalist-models", required=True, help="input: <generalist>/best.zip")
     parser.add_argument("--fixed-models", required=True, help="input: <controller>-seed<s>/best.zip")
     parser.add_argument("--out", required=True, help="output: folder of <arch seed>.mcap (and .rrd)")
@@ -41,7 +44,8 @@ def main() -> None:
     model = model_path(args.controller, study, Path(args.generalist_models), Path(args.fixed_models))
     if model is not None and not model.exists():
         raise ConfigError(f"{model}: model file not found")
-    arches = [load_arch(f) for f in files]
+    load_test_arches(files, Path(args.reachability))  # every arch has a proven branch, before any episode runs
+    arches = [load_arch(f) for f in files]  # the logs carry each arch whole
     pairs = episode_seeds(params, study)
     arch_of_seed = {seed: a for a, seed in pairs}
     out = Path(args.out)
@@ -53,7 +57,7 @@ def main() -> None:
                            model_sha256="" if model is None else file_sha256(model),
                            code_version=f"{guidewire.__version__}+{code_digest()[:12]}")
     setup = HeldOutSetup(str(Path(args.params).resolve()), str(Path(args.study).resolve()), str(Path(args.arches).resolve()),
-                      args.controller, None if model is None else str(model.resolve()))
+                      str(Path(args.reachability).resolve()), args.controller, None if model is None else str(model.resolve()))
     try:
         episodes = rollout_episodes_parallel(setup, [seed for _, seed in pairs], writers=[writer],
                                              workers=params.evaluate.workers)

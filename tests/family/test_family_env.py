@@ -1,7 +1,7 @@
 """The env on a set of arches: the arch drawn per reset from the env's RNG (deterministic for a seed), the
 tracking observation's documented contract, the test env that pairs seeds with arches and shows the
-fixed-arch controllers exactly what the single-arch env shows, a test arch kept out of training, and the
-reachability proofs that replay."""
+fixed-arch controllers exactly what the single-arch env shows, test targets only on proven branches, a test
+arch kept out of training, and the reachability proofs that replay."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from guidewire.env import AorticArchEnv
 from guidewire.family import ArchSets, FamilyConfig
 from guidewire.family.config import load_study
 from guidewire.family.env import ArchSetEnv, ObservationConfig, Route, arches_outside_box, points_along
-from guidewire.family.evaluation import HeldOutArchEnv, episode_seeds
+from guidewire.family.evaluation import HeldOutArchEnv, episode_seeds, load_test_arches, proven_target_arch
+from guidewire.family.proofs import proven_branches
 from guidewire.family.reach import reach_arch, verify
 from guidewire.family.sets import FamilySets
 from guidewire.family.training import check_no_test_arch
@@ -183,6 +184,51 @@ def test_test_env_pairs_seeds_with_arches_and_shows_the_paper_observation(params
         np.testing.assert_array_equal(env.step(step)[0], single.step(step)[0])
     with pytest.raises(ValueError, match="not a test episode seed"):
         env.reset(seed=1)
+
+
+def _target_branch(env: AorticArchEnv) -> str:
+    graph = env.arch.centerlines
+    return graph.edges[int(graph.closest(env.target).edge[0])].vessel
+
+
+def test_test_targets_lie_only_on_proven_branches(params: Params, family: FamilySets):
+    study = load_study(ROOT / "generalisation/params.yaml").model_copy(update={"sets": SETS})
+    study = study.model_copy(update={"test": study.test.model_copy(update={"episodes_per_arch": 40})})
+    pairs = episode_seeds(params, study)
+    full = [d.arch for d in family.arches("test")]
+    seeds = list(study.sets.seeds("test"))
+    reachable = {(seeds[0], "bct"), (seeds[0], "lsa")} | {(seeds[1], r.vessel) for r in full[1].target_regions}
+    cut = [proven_target_arch(full[0], seeds[0], reachable), proven_target_arch(full[1], seeds[1], reachable)]
+    assert [r.vessel for r in cut[0].target_regions] == ["bct", "lsa"]
+    assert cut[1].target_regions == full[1].target_regions
+    env = HeldOutArchEnv(params, "baseline", cut, study, {s: a for a, s in pairs if a < 2}, paper_observation=False)
+    whole = HeldOutArchEnv(params, "baseline", full[:2], study, {s: a for a, s in pairs if a < 2},
+                           paper_observation=False)
+    drawn = []
+    for index, seed in pairs[:80]:
+        env.reset(seed=seed)
+        whole.reset(seed=seed)
+        if index == 0:
+            drawn.append(_target_branch(env))
+        else:  # every branch proven: the very targets of the whole arch
+            np.testing.assert_array_equal(env.target, whole.target)
+    assert set(drawn) == {"bct", "lsa"}  # 40 draws on the two proven branches hit both, and only them
+    with pytest.raises(ConfigError, match=f"test arch {seeds[2]}: no branch with a reachability proof"):
+        proven_target_arch(full[2], seeds[2], reachable)
+
+
+def test_proven_branches_read_from_the_reachability_table(tmp_path: Path):
+    table = tmp_path / "reachability.csv"
+    table.write_text("set,arch_seed,vessel,reached,verified\ntest,90,bct,true,true\ntest,90,rsa,true,false\n"
+                     "test,91,lsa,false,false\ntest,91,lcca,true,true\n")
+    assert proven_branches(table) == {(90, "bct"), (91, "lcca")}
+    with pytest.raises(ConfigError, match="reachability table not found"):
+        proven_branches(tmp_path / "missing.csv")
+    (tmp_path / "other.csv").write_text("arch_seed,vessel\n90,bct\n")
+    with pytest.raises(ConfigError, match="no column 'verified'"):
+        proven_branches(tmp_path / "other.csv")
+    with pytest.raises(ConfigError, match="reachability table not found"):
+        load_test_arches([tmp_path / "90.json"], tmp_path / "missing.csv")
 
 
 def test_a_test_arch_never_reaches_training():

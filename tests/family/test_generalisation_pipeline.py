@@ -1,6 +1,6 @@
 """The generalisation study end to end through real DVC and a local Ray on tiny params: arch sets, generalist
 training on the training arches, reachability proofs, every controller on every test arch (one MCAP log per
-arch, the same episode seeds for all), the study's criteria, table and figure; up to date afterwards."""
+arch, the same episode seeds for all, targets only on proven branches), the study's criteria, table and figure; up to date afterwards."""
 
 from __future__ import annotations
 
@@ -88,7 +88,7 @@ def test_criteria_table_and_figure(study_project: Path):
         rows = list(csv.DictReader(f))
     for name, block in metrics.items():
         assert block["arches"] == 3 and block["episodes"] == 6
-        assert 0 <= block["episodes_proven_reachable"] <= 6
+        assert block["episodes_proven_reachable"] == 6  # test targets lie only on proven branches
         mine = [r for r in rows if r["controller"] == name]
         assert sum(int(r["successes"]) for r in mine) / 6 == pytest.approx(block["success_rate"])
         assert sum(block["success_by_arch_type"].get(r["arch_type"], 0) >= 0 for r in mine) == 3

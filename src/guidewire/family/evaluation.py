@@ -6,6 +6,10 @@ Episode ``j`` of test arch number ``a`` (seed order) uses the reset seed ``seed 
 walls and scores with the ordinary criteria code); the first ``test.rerun_arches`` arches also go to
 ``<out>/<arch seed>.rrd``.
 
+The targets are drawn only from the branches the stage ``reachability`` proved reachable
+(:func:`proven_target_arch`): a test miss is then the controller's, not the wire's. The draw is the same one
+uniform number as on the whole target region, so an arch with every branch proven gets the same targets.
+
 The controllers:
 
 - a generalist (a key of ``generalists.controllers``): its best checkpoint on the tracking observation;
@@ -17,6 +21,7 @@ The controllers:
 
 from __future__ import annotations
 
+from collections.abc import Set
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -32,6 +37,7 @@ from guidewire.env import AorticArchEnv
 from guidewire.env.aortic_arch import OBS_SIZE
 from guidewire.family.config import StudyConfig, load_study
 from guidewire.family.env import ArchSetEnv
+from guidewire.family.proofs import proven_branches
 from guidewire.geometry import Arch, load_arch
 from guidewire.recording import McapRolloutWriter, RerunRolloutWriter
 from guidewire.recording.rollout import EpisodeRecord, Policy
@@ -86,6 +92,21 @@ class HeldOutArchEnv(ArchSetEnv):
         return super()._observation(tip, last_tip, action)
 
 
+def proven_target_arch(arch: Arch, seed: int, reachable: Set[tuple[int, str]]) -> Arch:
+    """``arch`` with its target regions cut to the branches with a replayed proof (``(seed, branch)`` in
+    ``reachable``, :func:`guidewire.family.proofs.proven_branches`); ConfigError if none has one."""
+    regions = [r for r in arch.target_regions if (seed, r.vessel) in reachable]
+    if not regions:
+        raise ConfigError(f"test arch {seed}: no branch with a reachability proof (run the stage reachability)")
+    return replace(arch, target_regions=regions)
+
+
+def load_test_arches(files: list[Path], reachability_csv: Path) -> list[Arch]:
+    """The test arches of ``files`` (``<seed>.json``), each with targets on its proven branches only."""
+    reachable = proven_branches(Path(reachability_csv))
+    return [proven_target_arch(load_arch(f), int(f.stem), reachable) for f in files]
+
+
 def held_out_arch_files(arches_root: Path, study: StudyConfig) -> list[Path]:
     files = [Path(arches_root) / "test" / f"{seed}.json" for seed in study.sets.seeds("test")]
     missing = [f for f in files if not f.exists()]
@@ -119,12 +140,13 @@ class HeldOutSetup:
     params_path: str
     study_path: str
     arches_root: str
+    reachability_csv: str
     controller: str
     model_path: str | None
 
     def __call__(self) -> tuple[gym.Env, Policy]:
         params, study = load_params(self.params_path), load_study(self.study_path)
-        arches = [load_arch(f) for f in held_out_arch_files(Path(self.arches_root), study)]
+        arches = load_test_arches(held_out_arch_files(Path(self.arches_root), study), Path(self.reachability_csv))
         arch_of_seed = {seed: a for a, seed in episode_seeds(params, study)}
         generalist = self.controller in study.generalists.controllers
         env = HeldOutArchEnv(params, reward_of(self.controller, params, study), arches, study, arch_of_seed,
