@@ -2,8 +2,8 @@
 
 Every episode of test arch ``a`` goes to ``--out/<arch seed>.mcap`` (the first ``test.rerun_arches``
 arches also to ``.rrd``); the episode seeds are the same for every controller, and the targets lie on the
-branches ``--reachability`` proves reachable (:mod:`guidewire.family.evaluation`). Episodes run on ``evaluate.workers`` processes; the logs do not
-depend on how many. The folder appears whole or not at all.
+branches ``--reachability`` proves reachable (:mod:`guidewire.family.evaluation`). Episodes run on
+``evaluate.workers`` processes; the logs do not depend on how many. The folder appears whole or not at all.
 """
 
 from __future__ import annotations
@@ -56,8 +56,9 @@ def main() -> None:
                            params=params, controller=args.controller,
                            model_sha256="" if model is None else file_sha256(model),
                            code_version=f"{guidewire.__version__}+{code_digest()[:12]}")
-    setup = HeldOutSetup(str(Path(args.params).resolve()), str(Path(args.study).resolve()), str(Path(args.arches).resolve()),
-                      str(Path(args.reachability).resolve()), args.controller, None if model is None else str(model.resolve()))
+    setup = HeldOutSetup(str(Path(args.params).resolve()), str(Path(args.study).resolve()),
+                         str(Path(args.arches).resolve()), str(Path(args.reachability).resolve()), args.controller,
+                         None if model is None else str(model.resolve()))
     try:
         episodes = rollout_episodes_parallel(setup, [seed for _, seed in pairs], writers=[writer],
                                              workers=params.evaluate.workers)
