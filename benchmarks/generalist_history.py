@@ -2,7 +2,8 @@
 generalist of the study with the last ``k`` observations stacked (gymnasium's FrameStackObservation,
 flattened: k times the observation's size; ``--history 1``: the study's own observation), optionally other
 route points (``--route-ahead-mm``, none for the tracking observation alone), other hidden layers
-(``--net-arch``) or another force weight of its reward (``--force-per-uN``) on the training arches, the
+(``--net-arch``), another force weight of its reward (``--force-per-uN``) or a force weight that changes
+at one step of training (``--force-from STEP WEIGHT``: a penalty curriculum) on the training arches, the
 checkpoint-selection evaluation on the selection arches exactly as the study's runs, and prints one JSON
 object: the selection curve beside the committed run's curve of the same generalist
 (``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation episodes. A
@@ -13,6 +14,7 @@ benchmark, not a stage: its run directory is a throwaway one.
     .venv/bin/python benchmarks/generalist_history.py --history 1 --route-ahead-mm --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --seed 1 --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-per-uN=-9.86e-7 --steps 200000
+    .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-from 100000 -0.00000197 --steps 200000
 """
 
 from __future__ import annotations
@@ -37,6 +39,20 @@ class HistoryRun(GeneralistRun):
     """A generalist run whose envs stack the last ``history`` observations."""
 
     history = 4
+    force_from: tuple[int, float] | None = None
+    """(step, weight [1/µN]): from this evaluation step on, the reward's force weight is ``weight``."""
+
+    def evaluate(self, model, step: int):
+        """The selection evaluation; at the curriculum's step, then the new force weight for every later
+        transition (the replay buffer keeps the rewards its transitions were stored with)."""
+        row = super().evaluate(model, step)
+        if self.force_from is not None and step == self.force_from[0]:
+            weights = self.params.controller(self.controller).model_copy(update={"force_per_uN": self.force_from[1]})
+            self.params = self.params.model_copy(
+                update={"controllers": {**self.params.controllers, self.controller: weights}})
+            for env in model.get_env().envs:
+                env.unwrapped.weights = weights
+        return row
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
         env = super().env(arches, cycle=cycle)
@@ -57,6 +73,8 @@ def main() -> None:
                         help="route point distances (default: the study's; none: no route points)")
     parser.add_argument("--force-per-uN", type=float, default=None,
                         help="force weight of the generalist's reward [1/uN] (default: its params.yaml controller's)")
+    parser.add_argument("--force-from", nargs=2, type=float, default=None, metavar=("STEP", "WEIGHT"),
+                        help="from this step (a multiple of the study's eval_freq) on, this force weight [1/uN]")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
@@ -76,6 +94,12 @@ def main() -> None:
     training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
                            for s in ("training", "selection"))
     HistoryRun.history = args.history
+    if args.force_from is not None:
+        switch_step = int(args.force_from[0])
+        if switch_step <= 0 or switch_step % study.generalists.eval_freq or switch_step >= args.steps:
+            parser.error(f"--force-from: STEP {switch_step} must be a multiple of the study's eval_freq "
+                         f"({study.generalists.eval_freq}) below --steps")
+        HistoryRun.force_from = (switch_step, args.force_from[1])
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         run = HistoryRun(params, reward, study, training, selection,
@@ -89,6 +113,8 @@ def main() -> None:
         "observation_size": study.observation.size * args.history,
         "train_seed": study.generalists.train_seed,
         "reward_weights": params.controller(reward).model_dump(mode="json"),
+        "force_from": None if args.force_from is None else {"step": int(args.force_from[0]),
+                                                             "force_per_uN": args.force_from[1]},
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
