@@ -14,12 +14,16 @@ benchmark, not a stage: its run directory is a throwaway one.
     .venv/bin/python benchmarks/generalist_history.py --history 1 --route-ahead-mm --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --history 1 --seed 1 --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-per-uN=-9.86e-7 --steps 200000
-    .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-from 100000 -0.00000197 --steps 200000
+    .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-from 100000 -0.00000197 --steps 200000 --keep-model runs/x4_from_1e5
+
+With ``--keep-model DIR`` the kept checkpoint survives the run, for a test evaluation:
+``pipeline/evaluate_test.py --controller <name> --generalist-models DIR ...`` with an ``--out`` of its own.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -75,6 +79,8 @@ def main() -> None:
                         help="force weight of the generalist's reward [1/uN] (default: its params.yaml controller's)")
     parser.add_argument("--force-from", nargs=2, type=float, default=None, metavar=("STEP", "WEIGHT"),
                         help="from this step (a multiple of the study's eval_freq) on, this force weight [1/uN]")
+    parser.add_argument("--keep-model", default=None, metavar="DIR",
+                        help="copy the kept checkpoint to DIR/<name>/best.zip (evaluate_test.py's --generalist-models)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
     args = parser.parse_args()
     study = load_study(args.study)
@@ -106,6 +112,10 @@ def main() -> None:
                          Path(workdir) / "run", "benchmark")
         metrics = run.train()
         rows = run.rows
+        if args.keep_model:
+            kept = Path(args.keep_model) / args.name / "best.zip"
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(Path(workdir) / "run" / "best.zip", kept)
     committed = committed_curve(args.name)
     result = {
         "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
