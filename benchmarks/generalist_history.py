@@ -33,10 +33,16 @@ from gymnasium.wrappers import FlattenObservation, FrameStackObservation
 
 from _generalists import committed_curve, report
 
-from guidewire.config import load_params
+from guidewire.config import Params, load_params
 from guidewire.family.config import load_study
 from guidewire.family.training import GeneralistRun, arch_files, generalist_params
 from guidewire.geometry import Arch, load_arch
+
+
+def with_force_weight(params: Params, controller: str, force_per_uN: float) -> Params:
+    """``params`` with the force weight [1/µN] of ``controller``'s reward replaced."""
+    weights = params.controller(controller).model_copy(update={"force_per_uN": force_per_uN})
+    return params.model_copy(update={"controllers": {**params.controllers, controller: weights}})
 
 
 class HistoryRun(GeneralistRun):
@@ -51,11 +57,9 @@ class HistoryRun(GeneralistRun):
         transition (the replay buffer keeps the rewards its transitions were stored with)."""
         row = super().evaluate(model, step)
         if self.force_from is not None and step == self.force_from[0]:
-            weights = self.params.controller(self.controller).model_copy(update={"force_per_uN": self.force_from[1]})
-            self.params = self.params.model_copy(
-                update={"controllers": {**self.params.controllers, self.controller: weights}})
+            self.params = with_force_weight(self.params, self.controller, self.force_from[1])
             for env in model.get_env().envs:
-                env.unwrapped.weights = weights
+                env.unwrapped.weights = self.params.controller(self.controller)
         return row
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
@@ -95,8 +99,7 @@ def main() -> None:
         params = params.model_copy(update={"sac": params.sac.model_copy(update={"net_arch": args.net_arch})})
     reward = study.generalists.controllers[args.name]
     if args.force_per_uN is not None:
-        weights = params.controller(reward).model_copy(update={"force_per_uN": args.force_per_uN})
-        params = params.model_copy(update={"controllers": {**params.controllers, reward: weights}})
+        params = with_force_weight(params, reward, args.force_per_uN)
     training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
                            for s in ("training", "selection"))
     HistoryRun.history = args.history
@@ -123,8 +126,8 @@ def main() -> None:
         "observation_size": study.observation.size * args.history,
         "train_seed": study.generalists.train_seed,
         "reward_weights": params.controller(reward).model_dump(mode="json"),
-        "force_from": None if args.force_from is None else {"step": int(args.force_from[0]),
-                                                             "force_per_uN": args.force_from[1]},
+        "force_from": None if HistoryRun.force_from is None else dict(zip(("step", "force_per_uN"),
+                                                                           HistoryRun.force_from)),
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
