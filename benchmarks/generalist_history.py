@@ -3,7 +3,8 @@ generalist of the study with the last ``k`` observations stacked (gymnasium's Fr
 flattened: k times the observation's size; ``--history 1``: the study's own observation), optionally other
 route points (``--route-ahead-mm``, none for the tracking observation alone), other hidden layers
 (``--net-arch``), another force weight of its reward (``--force-per-uN``) or a force weight that changes
-at one step of training (``--force-from STEP WEIGHT``: a penalty curriculum) on the training arches, the
+at one step of training (``--force-from STEP WEIGHT``: a penalty curriculum; with ``--relabel`` the replay
+buffer's stored transitions take the new weight too) on the training arches, the
 checkpoint-selection evaluation on the selection arches exactly as the study's runs, and prints one JSON
 object: the selection curve beside the committed run's curve of the same generalist
 (``reports/generalisation/curves/<name>.csv``), the same seed, settings and evaluation episodes. A
@@ -15,6 +16,7 @@ benchmark, not a stage: its run directory is a throwaway one.
     .venv/bin/python benchmarks/generalist_history.py --history 1 --seed 1 --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-per-uN=-9.86e-7 --steps 200000
     .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-from 100000 -0.00000197 --steps 200000 --keep-model runs/x4_from_1e5
+    .venv/bin/python benchmarks/generalist_history.py --name generalist_quality --history 1 --force-from 100000 -0.00000197 --relabel --steps 200000
 
 With ``--keep-model DIR`` the kept checkpoint survives the run, for a test evaluation:
 ``pipeline/evaluate_test.py --controller <name> --generalist-models DIR ...`` with an ``--out`` of its own.
@@ -29,6 +31,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 from gymnasium.wrappers import FlattenObservation, FrameStackObservation
 
 from _generalists import committed_curve, report
@@ -45,16 +48,49 @@ def with_force_weight(params: Params, controller: str, force_per_uN: float) -> P
     return params.model_copy(update={"controllers": {**params.controllers, controller: weights}})
 
 
+class ForceRelabel(gym.Wrapper):
+    """The training env of a relabelling curriculum. It keeps every step's contact force [µN] in the order the
+    replay buffer stores the transitions (one per env step, the warm-up's included). At the curriculum's step
+    it moves the force term of every stored reward, and of that step's own reward (stored after the step's
+    callback), to the new weight: from then on the whole buffer carries one force weight."""
+
+    def __init__(self, env: gym.Env, run: HistoryRun) -> None:
+        super().__init__(env)
+        self.run = run
+        self.forces_uN: list[float] = []
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self.forces_uN.append(info["contact_force_uN"])
+        switch_step, weight = self.run.force_from
+        if len(self.forces_uN) == switch_step:
+            delta = weight - self.run.params.controller(self.run.controller).force_per_uN
+            buffer = self.run.model.replay_buffer
+            stored = switch_step - 1
+            if buffer.full or buffer.pos != stored:
+                raise RuntimeError(f"replay buffer holds {buffer.pos} transitions (full: {buffer.full}), "
+                                   f"the env made {stored}: cannot relabel")
+            buffer.rewards[:stored, 0] += np.float32(delta) * np.asarray(self.forces_uN[:stored], np.float32)
+            reward += delta * info["contact_force_uN"]
+        return observation, reward, terminated, truncated, info
+
+
 class HistoryRun(GeneralistRun):
     """A generalist run whose envs stack the last ``history`` observations."""
 
     history = 4
     force_from: tuple[int, float] | None = None
     """(step, weight [1/µN]): from this evaluation step on, the reward's force weight is ``weight``."""
+    relabel = False
+    """At the curriculum's step the stored transitions take the new weight too (:class:`ForceRelabel`);
+    otherwise the replay buffer keeps the rewards its transitions were stored with."""
+    model = None
+    """The model being trained, known from the first selection evaluation on."""
 
     def evaluate(self, model, step: int):
         """The selection evaluation; at the curriculum's step, then the new force weight for every later
-        transition (the replay buffer keeps the rewards its transitions were stored with)."""
+        transition."""
+        self.model = model
         row = super().evaluate(model, step)
         if self.force_from is not None and step == self.force_from[0]:
             self.params = with_force_weight(self.params, self.controller, self.force_from[1])
@@ -64,6 +100,8 @@ class HistoryRun(GeneralistRun):
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
         env = super().env(arches, cycle=cycle)
+        if self.relabel and arches is self.training:
+            env = ForceRelabel(env, self)
         return env if self.history == 1 else FlattenObservation(FrameStackObservation(env, self.history))
 
 
@@ -83,6 +121,8 @@ def main() -> None:
                         help="force weight of the generalist's reward [1/uN] (default: its params.yaml controller's)")
     parser.add_argument("--force-from", nargs=2, type=float, default=None, metavar=("STEP", "WEIGHT"),
                         help="from this step (a multiple of the study's eval_freq) on, this force weight [1/uN]")
+    parser.add_argument("--relabel", action="store_true",
+                        help="with --force-from: at STEP the replay buffer's stored rewards take the new weight too")
     parser.add_argument("--keep-model", default=None, metavar="DIR",
                         help="copy the kept checkpoint to DIR/<name>/best.zip (evaluate_test.py's --generalist-models)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
@@ -109,6 +149,9 @@ def main() -> None:
             parser.error(f"--force-from: STEP {switch_step} must be a multiple of the study's eval_freq "
                          f"({study.generalists.eval_freq}) below --steps")
         HistoryRun.force_from = (switch_step, args.force_from[1])
+        HistoryRun.relabel = args.relabel
+    elif args.relabel:
+        parser.error("--relabel: only with --force-from")
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         run = HistoryRun(params, reward, study, training, selection,
@@ -128,6 +171,7 @@ def main() -> None:
         "reward_weights": params.controller(reward).model_dump(mode="json"),
         "force_from": None if HistoryRun.force_from is None else dict(zip(("step", "force_per_uN"),
                                                                            HistoryRun.force_from)),
+        "relabel": HistoryRun.relabel,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
