@@ -20,11 +20,19 @@ benchmark, not a stage: its run directory is a throwaway one.
 
 With ``--keep-model DIR`` the kept checkpoint survives the run, for a test evaluation:
 ``pipeline/evaluate_test.py --controller <name> --generalist-models DIR ...`` with an ``--out`` of its own.
+
+Curricula that share the paper's weight up to STEP share the run up to STEP: ``--keep-switch DIR`` keeps
+the training checkpoint at STEP (model, replay buffer, curve rows, RNG states; written before any transition
+with the new weight), and ``--fork-from DIR`` starts a curriculum with another WEIGHT from it, in the time
+of the steps after STEP. A fork resumes as an interrupted run does (reseeded at its step), so after STEP it
+is another draw of the same training, not the uninterrupted run step for step. Not with ``--relabel``:
+the checkpoint does not hold the stored transitions' contact forces.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import tempfile
 import time
@@ -93,16 +101,49 @@ class HistoryRun(GeneralistRun):
         self.model = model
         row = super().evaluate(model, step)
         if self.force_from is not None and step == self.force_from[0]:
-            self.params = with_force_weight(self.params, self.controller, self.force_from[1])
-            for env in model.get_env().envs:
-                env.unwrapped.weights = self.params.controller(self.controller)
+            self.switch_force_weight(model)
         return row
+
+    def switch_force_weight(self, model) -> None:
+        """The curriculum's weight for the selection evaluations and every later training transition."""
+        self.params = with_force_weight(self.params, self.controller, self.force_from[1])
+        for env in model.get_env().envs:
+            env.unwrapped.weights = self.params.controller(self.controller)
+
+    def _resume(self, env):
+        """A resumed run; one resumed at or past the curriculum's step (a fork) trains with its weight."""
+        model = super()._resume(env)
+        if self.force_from is not None and model.num_timesteps >= self.force_from[0]:
+            self.switch_force_weight(model)
+        return model
+
+    keep_switch: Path | None = None
+    """Where to copy the training checkpoint written at the curriculum's step."""
+
+    def checkpoint(self, model) -> None:
+        super().checkpoint(model)
+        if self.keep_switch is not None and model.num_timesteps == self.force_from[0]:
+            shutil.copytree(self.checkpoint_dir, self.keep_switch / "checkpoint", dirs_exist_ok=True)
+            shutil.copyfile(self.workdir / "best.zip", self.keep_switch / "best.zip")
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> gym.Env:
         env = super().env(arches, cycle=cycle)
         if self.relabel and arches is self.training:
             env = ForceRelabel(env, self)
         return env if self.history == 1 else FlattenObservation(FrameStackObservation(env, self.history))
+
+
+def fork_checkpoint(parser: argparse.ArgumentParser, folder: Path, switch_step: int, relabel: bool) -> Path:
+    """``folder`` once checked to hold a checkpoint at ``switch_step`` (as ``--keep-switch`` writes it)."""
+    if relabel:
+        parser.error("--fork-from: not with --relabel (the checkpoint holds no contact forces to relabel with)")
+    state = folder / "checkpoint" / "state.json"
+    if not state.exists() or not (folder / "best.zip").exists():
+        parser.error(f"--fork-from: {folder} holds no checkpoint/state.json and best.zip (see --keep-switch)")
+    step = json.loads(state.read_text())["step"]
+    if step != switch_step:
+        parser.error(f"--fork-from: the checkpoint in {folder} is at step {step}, not --force-from's {switch_step}")
+    return folder
 
 
 def main() -> None:
@@ -123,6 +164,10 @@ def main() -> None:
                         help="from this step (a multiple of the study's eval_freq) on, this force weight [1/uN]")
     parser.add_argument("--relabel", action="store_true",
                         help="with --force-from: at STEP the replay buffer's stored rewards take the new weight too")
+    parser.add_argument("--keep-switch", default=None, metavar="DIR",
+                        help="with --force-from: copy the training checkpoint at STEP to DIR (for --fork-from)")
+    parser.add_argument("--fork-from", default=None, metavar="DIR",
+                        help="with --force-from: start from the checkpoint at STEP that --keep-switch kept in DIR")
     parser.add_argument("--keep-model", default=None, metavar="DIR",
                         help="copy the kept checkpoint to DIR/<name>/best.zip (evaluate_test.py's --generalist-models)")
     parser.add_argument("--out", default=None, help="also write the JSON object to this file")
@@ -150,12 +195,21 @@ def main() -> None:
                          f"({study.generalists.eval_freq}) below --steps")
         HistoryRun.force_from = (switch_step, args.force_from[1])
         HistoryRun.relabel = args.relabel
-    elif args.relabel:
-        parser.error("--relabel: only with --force-from")
+        HistoryRun.keep_switch = None if args.keep_switch is None else Path(args.keep_switch)
+    else:
+        for option in ("relabel", "keep_switch", "fork_from"):
+            if getattr(args, option):
+                parser.error(f"--{option.replace('_', '-')}: only with --force-from")
+    if args.fork_from is not None:
+        fork = fork_checkpoint(parser, Path(args.fork_from), HistoryRun.force_from[0], args.relabel)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         run = HistoryRun(params, reward, study, training, selection,
                          Path(workdir) / "run", "benchmark")
+        if args.fork_from is not None:
+            shutil.copytree(fork / "checkpoint", run.checkpoint_dir)
+            shutil.copyfile(fork / "best.zip", run.workdir / "best.zip")
+            (run.workdir / "key.txt").write_text(run.key + "\n")
         metrics = run.train()
         rows = run.rows
         if args.keep_model:
@@ -172,6 +226,7 @@ def main() -> None:
         "force_from": None if HistoryRun.force_from is None else dict(zip(("step", "force_per_uN"),
                                                                            HistoryRun.force_from)),
         "relabel": HistoryRun.relabel,
+        "forked_at_step": HistoryRun.force_from[0] if args.fork_from else None,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},
