@@ -94,6 +94,8 @@ class HistoryRun(GeneralistRun):
     otherwise the replay buffer keeps the rewards its transitions were stored with."""
     model = None
     """The model being trained, known from the first selection evaluation on."""
+    keep_switch: Path | None = None
+    """Where to copy the training checkpoint written at the curriculum's step."""
 
     def evaluate(self, model, step: int):
         """The selection evaluation; at the curriculum's step, then the new force weight for every later
@@ -116,9 +118,6 @@ class HistoryRun(GeneralistRun):
         if self.force_from is not None and model.num_timesteps >= self.force_from[0]:
             self.switch_force_weight(model)
         return model
-
-    keep_switch: Path | None = None
-    """Where to copy the training checkpoint written at the curriculum's step."""
 
     def checkpoint(self, model) -> None:
         super().checkpoint(model)
@@ -193,6 +192,11 @@ def main() -> None:
         if switch_step <= 0 or switch_step % study.generalists.eval_freq or switch_step >= args.steps:
             parser.error(f"--force-from: STEP {switch_step} must be a multiple of the study's eval_freq "
                          f"({study.generalists.eval_freq}) below --steps")
+        if args.relabel and switch_step == study.generalists.eval_freq:
+            parser.error("--relabel: STEP must come after the first selection evaluation (the buffer is "
+                         "reached through the model the evaluations see)")
+        if args.relabel and args.keep_switch:
+            parser.error("--keep-switch: not with --relabel (its checkpoint would hold the relabelled buffer)")
         HistoryRun.force_from = (switch_step, args.force_from[1])
         HistoryRun.relabel = args.relabel
         HistoryRun.keep_switch = None if args.keep_switch is None else Path(args.keep_switch)
