@@ -212,14 +212,13 @@ def main() -> None:
                          Path(workdir) / "run", "benchmark")
         if args.fork_from is not None:
             shutil.copytree(fork / "checkpoint", run.checkpoint_dir)
-            shutil.copyfile(fork / "best.zip", run.workdir / "best.zip")
-            (run.workdir / "key.txt").write_text(run.key + "\n")
+            shutil.copyfile(fork / "best.zip", run.workdir / "best.zip")  # the run adds its key file
         metrics = run.train()
         rows = run.rows
         if args.keep_model:
             kept = Path(args.keep_model) / args.name / "best.zip"
             kept.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(Path(workdir) / "run" / "best.zip", kept)
+            shutil.copyfile(run.workdir / "best.zip", kept)
     committed = committed_curve(args.name)
     result = {
         "name": args.name, "history": args.history, "steps": args.steps, "net_arch": params.sac.net_arch,
