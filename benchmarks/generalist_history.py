@@ -70,7 +70,7 @@ class ForceRelabel(gym.Wrapper):
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
         self.forces_uN.append(info["contact_force_uN"])
-        switch_step, weight = self.run.force_from
+        switch_step, weight = self.run.curriculum
         if len(self.forces_uN) == switch_step:
             delta = weight - self.run.params.controller(self.run.controller).force_per_uN
             buffer = self.run.model.replay_buffer
@@ -84,11 +84,10 @@ class ForceRelabel(gym.Wrapper):
 
 
 class HistoryRun(GeneralistRun):
-    """A generalist run whose envs stack the last ``history`` observations."""
+    """A generalist run whose envs stack the last ``history`` observations. Its ``curriculum`` is the study's
+    (``generalists.force_curriculum``) unless ``--force-from`` or ``--force-per-uN`` replaces it."""
 
     history = 4
-    force_from: tuple[int, float] | None = None
-    """(step, weight [1/µN]): from this evaluation step on, the reward's force weight is ``weight``."""
     relabel = False
     """At the curriculum's step the stored transitions take the new weight too (:class:`ForceRelabel`);
     otherwise the replay buffer keeps the rewards its transitions were stored with."""
@@ -98,30 +97,13 @@ class HistoryRun(GeneralistRun):
     """Where to copy the training checkpoint written at the curriculum's step."""
 
     def evaluate(self, model, step: int):
-        """The selection evaluation; at the curriculum's step, then the new force weight for every later
-        transition."""
+        """The selection evaluation (and the curriculum's switch), keeping the model for the relabelling."""
         self.model = model
-        row = super().evaluate(model, step)
-        if self.force_from is not None and step == self.force_from[0]:
-            self.switch_force_weight(model)
-        return row
-
-    def switch_force_weight(self, model) -> None:
-        """The curriculum's weight for the selection evaluations and every later training transition."""
-        self.params = with_force_weight(self.params, self.controller, self.force_from[1])
-        for env in model.get_env().envs:
-            env.unwrapped.weights = self.params.controller(self.controller)
-
-    def _resume(self, env):
-        """A resumed run; one resumed at or past the curriculum's step (a fork) trains with its weight."""
-        model = super()._resume(env)
-        if self.force_from is not None and model.num_timesteps >= self.force_from[0]:
-            self.switch_force_weight(model)
-        return model
+        return super().evaluate(model, step)
 
     def checkpoint(self, model) -> None:
         super().checkpoint(model)
-        if self.keep_switch is not None and model.num_timesteps == self.force_from[0]:
+        if self.keep_switch is not None and model.num_timesteps == self.curriculum[0]:
             shutil.copytree(self.checkpoint_dir, self.keep_switch / "checkpoint", dirs_exist_ok=True)
             shutil.copyfile(self.workdir / "best.zip", self.keep_switch / "best.zip")
 
@@ -197,19 +179,22 @@ def main() -> None:
                          "reached through the model the evaluations see)")
         if args.relabel and args.keep_switch:
             parser.error("--keep-switch: not with --relabel (its checkpoint would hold the relabelled buffer)")
-        HistoryRun.force_from = (switch_step, args.force_from[1])
+        curriculum = (switch_step, args.force_from[1])
         HistoryRun.relabel = args.relabel
         HistoryRun.keep_switch = None if args.keep_switch is None else Path(args.keep_switch)
     else:
+        curriculum = None if args.force_per_uN is not None else "study"
         for option in ("relabel", "keep_switch", "fork_from"):
             if getattr(args, option):
                 parser.error(f"--{option.replace('_', '-')}: only with --force-from")
     if args.fork_from is not None:
-        fork = fork_checkpoint(parser, Path(args.fork_from), HistoryRun.force_from[0], args.relabel)
+        fork = fork_checkpoint(parser, Path(args.fork_from), curriculum[0], args.relabel)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         run = HistoryRun(params, reward, study, training, selection,
                          Path(workdir) / "run", "benchmark")
+        if curriculum != "study":
+            run.curriculum = curriculum
         if args.fork_from is not None:
             shutil.copytree(fork / "checkpoint", run.checkpoint_dir)
             shutil.copyfile(fork / "best.zip", run.workdir / "best.zip")  # the run adds its key file
@@ -226,10 +211,9 @@ def main() -> None:
         "observation_size": study.observation.size * args.history,
         "train_seed": study.generalists.train_seed,
         "reward_weights": params.controller(reward).model_dump(mode="json"),
-        "force_from": None if HistoryRun.force_from is None else dict(zip(("step", "force_per_uN"),
-                                                                           HistoryRun.force_from)),
+        "force_from": None if run.curriculum is None else dict(zip(("step", "force_per_uN"), run.curriculum)),
         "relabel": HistoryRun.relabel,
-        "forked_at_step": HistoryRun.force_from[0] if args.fork_from else None,
+        "forked_at_step": run.curriculum[0] if args.fork_from else None,
         "selection_success": {r["step"]: round(r["success_rate"], 3) for r in rows},
         "selection_mean_contact_force_mN": {r["step"]: round(r["mean_contact_force_mN"], 3) for r in rows},
         "committed_selection_success": {s: v for s, v in committed.items() if s <= args.steps},

@@ -339,6 +339,7 @@ stages:
       - src/guidewire/family/__init__.py
       - src/guidewire/family/report.py
       - src/guidewire/family/results.py
+      - src/guidewire/family/proofs.py
     metrics:
       - reports/generalisation/criteria.json:
           cache: false

@@ -32,6 +32,9 @@ generalists:                                     # trained on the training arche
   total_steps: 200000
   eval_freq: 20000
   eval_episodes: 60                              # 3 per selection arch
+  force_curriculum:                              # quality: 4x the paper's force weight from 1e5 steps on
+    from_step: 100000                            #   (README: A force curriculum; Three training seeds)
+    force_scale: 4.0
 test:                                            # the final evaluation, on the test arches
   episodes_per_arch: 10                          # 100 arches x 10 = 1000 episodes per controller
   seed_offset: 3000000

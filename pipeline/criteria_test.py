@@ -12,8 +12,9 @@ from _cli import run_stage
 
 from guidewire.criteria import dumps_criteria
 from guidewire.family.results import (arch_logs, combined_rollout, controller_block, per_arch_csv, per_arch_rows,
-                                      plot_success_by_arch, read_arch_table, read_reachable, study_metrics,
+                                      plot_success_by_arch, read_arch_table, study_metrics,
                                       success_by_target, target_vessels)
+from guidewire.family.proofs import proven_branches
 from guidewire.geometry import load_arch
 from guidewire.io import staged_outputs
 from guidewire.reports.args import named_paths
@@ -36,7 +37,7 @@ def main() -> None:
 
     arch_table = read_arch_table(Path(args.arch_table))
     arches = {seed: load_arch(Path(args.arches) / "test" / f"{seed}.json") for seed in arch_table}
-    reachable = read_reachable(Path(args.reachability))
+    reachable = proven_branches(Path(args.reachability))
     blocks, rows, by_target = {}, [], {}
     for name, folder in named_paths(args.logs, "--logs").items():
         rollout, arch_of_episode = combined_rollout(arch_logs(Path(folder)))

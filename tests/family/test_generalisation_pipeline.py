@@ -24,7 +24,8 @@ TINY_STUDY = {
     "sets": {"training": {"first_seed": 0, "count": 3}, "selection": {"first_seed": 50, "count": 2},
              "test": {"first_seed": 90, "count": 3}},
     "generalists": {"controllers": {"generalist_baseline": "baseline", "generalist_quality": "quality"},
-                    "train_seed": 0, "total_steps": 300, "eval_freq": 150, "eval_episodes": 2},
+                    "train_seed": 0, "total_steps": 300, "eval_freq": 150, "eval_episodes": 2,
+                    "force_curriculum": {"from_step": 150, "force_scale": 4.0}},
     "test": {"episodes_per_arch": 2, "seed_offset": 3000000, "rerun_arches": 1, "fixed_arch_seed": 0},
     "reachability": {"sets": ["test"], "max_attempts": 2},
 }

@@ -8,12 +8,27 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from guidewire.family.anatomy import FamilyConfig
 from guidewire.family.env import ObservationConfig
 from guidewire.family.sets import ArchSets
 from guidewire.params_file import load_model
+
+
+class ForceCurriculum(BaseModel):
+    """``generalists.force_curriculum``: a stronger force penalty from one step of training on. A penalty that
+    is strong from the start teaches a policy to keep off the walls before it reaches the far branches; from
+    a step on it lowers the contact forces at a small cost of success (README: A force curriculum)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    from_step: int = Field(ge=1)
+    """Environment step of the switch [steps]: every transition after this step's selection evaluation and
+    checkpoint takes the new weight; the replay buffer keeps the rewards its transitions were stored with."""
+    force_scale: float = Field(ge=0.0)
+    """From then on each generalist's force weight is its ``params.yaml`` reward's ``force_per_uN`` times
+    this (a reward without a force term keeps none)."""
 
 
 class GeneralistsConfig(BaseModel):
@@ -31,6 +46,16 @@ class GeneralistsConfig(BaseModel):
     """Environment steps between checkpoint-selection evaluations."""
     eval_episodes: int = Field(ge=1)
     """Episodes per selection evaluation; episode i runs on selection arch i mod (number of arches)."""
+    force_curriculum: ForceCurriculum | None = None
+    """The force weight's switch (None: the reward of ``params.yaml`` throughout)."""
+
+    @model_validator(mode="after")
+    def _switch_at_an_evaluation(self) -> GeneralistsConfig:
+        curriculum = self.force_curriculum
+        if curriculum is not None and (curriculum.from_step % self.eval_freq or curriculum.from_step >= self.total_steps):
+            raise ValueError(f"force_curriculum.from_step: {curriculum.from_step} must be a multiple of eval_freq "
+                             f"({self.eval_freq}) below total_steps ({self.total_steps})")
+        return self
 
 
 class TestConfig(BaseModel):

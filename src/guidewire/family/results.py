@@ -69,12 +69,6 @@ def target_vessels(rollout: Rollout, arch_of_episode: pl.DataFrame, arches: Mapp
     return rows.select("episode", "arch_seed").with_columns(vessel=pl.Series(vessels, dtype=pl.String))
 
 
-def read_reachable(path: Path) -> set[tuple[int, str]]:
-    """(arch seed, branch) pairs whose proof replayed, from ``reports/generalisation/reachability.csv``."""
-    with open(path, newline="") as f:
-        return {(int(r["arch_seed"]), r["vessel"]) for r in csv.DictReader(f) if r["verified"] == "true"}
-
-
 def controller_block(rollout: Rollout, vessels: pl.DataFrame,
                      reachable: set[tuple[int, str]]) -> tuple[dict[str, Any], pl.DataFrame]:
     """The criteria of ``reports/criteria.json`` over every test episode, with ``arches`` and ``episodes``,

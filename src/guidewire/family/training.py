@@ -29,7 +29,7 @@ from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from guidewire.config import ConfigError, Params, load_params
+from guidewire.config import ConfigError, Params, RewardWeights, load_params
 from guidewire.control.evaluation import curve_row, run_episodes
 from guidewire.control.runs import code_digest, connect_engine, run_key
 from guidewire.control.training import EvalCheckpointCallback, TrainingRun, is_better, make_sac
@@ -104,12 +104,39 @@ class GeneralistRun(TrainingRun):
                  selection: list[Arch], workdir: Path, key: str) -> None:
         super().__init__(params, controller, training[0], workdir, key)
         self.study, self.training, self.selection = study, training, selection
+        curriculum = study.generalists.force_curriculum
+        self.curriculum: tuple[int, float] | None = None if curriculum is None else (
+            curriculum.from_step, params.controller(controller).force_per_uN * curriculum.force_scale)
+        """(step, force weight [1/µN]): the force weight of every transition after ``step``."""
+        self.switched = False
+
+    def switched_weights(self) -> RewardWeights:
+        """The reward weights after the curriculum's step."""
+        assert self.curriculum is not None
+        return self.params.controller(self.controller).model_copy(update={"force_per_uN": self.curriculum[1]})
 
     def env(self, arches: list[Arch], *, cycle: bool = False) -> ArchSetEnv:
-        return ArchSetEnv(self.params, self.controller, arches, self.study.observation, cycle_arches=cycle)
+        env = ArchSetEnv(self.params, self.controller, arches, self.study.observation, cycle_arches=cycle)
+        if self.switched:
+            env.weights = self.switched_weights()
+        return env
+
+    def switch_force_weight(self, model: OffPolicyAlgorithm) -> None:
+        """The curriculum's force weight for every later training transition and selection evaluation."""
+        self.switched = True
+        for env in model.get_env().envs:
+            env.unwrapped.weights = self.switched_weights()
+
+    def _resume(self, env: Monitor) -> OffPolicyAlgorithm:
+        """A resumed run; one resumed at or past the curriculum's step trains with its weight."""
+        model = super()._resume(env)
+        if self.curriculum is not None and model.num_timesteps >= self.curriculum[0]:
+            self.switch_force_weight(model)
+        return model
 
     def evaluate(self, model: OffPolicyAlgorithm, step: int) -> dict[str, Any]:
-        """Evaluate deterministically on the selection arches, append the curve row, keep the best model."""
+        """Evaluate deterministically on the selection arches, append the curve row, keep the best model;
+        at the force curriculum's step, switch the force weight (after this evaluation, before its checkpoint)."""
         def policy(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]
 
@@ -120,6 +147,8 @@ class GeneralistRun(TrainingRun):
         if is_better(row, self.best_success, self.best_reward):
             self.best_success, self.best_reward, self.best_step = row["success_rate"], row["mean_reward"], step
             model.policy.save(self.workdir / "best.zip")
+        if self.curriculum is not None and step == self.curriculum[0] and not self.switched:
+            self.switch_force_weight(model)
         return row
 
     def train(self) -> dict[str, Any]:
