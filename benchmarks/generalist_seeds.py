@@ -30,8 +30,20 @@ SHOWN = {"success_rate": ("success", 100.0, "%", 1), "mean_contact_force_mN": ("
 """The keys of the printed table: heading, scale, unit and decimals."""
 
 
-def read_seed_blocks(parser: argparse.ArgumentParser, specs: list[str],
-                     controllers: list[str]) -> dict[int, dict[str, dict[str, Any]]]:
+def read_renames(parser: argparse.ArgumentParser, specs: list[str]) -> dict[int, dict[str, str]]:
+    """``{training seed: {controller: block name in that seed's file}}`` from ``SEED:BLOCK=CONTROLLER``."""
+    out: dict[int, dict[str, str]] = {}
+    for spec in specs:
+        seed, colon, rest = spec.partition(":")
+        block, sep, controller = rest.partition("=")
+        if not colon or not sep or not seed.isdigit() or not block or not controller:
+            parser.error(f"--rename: {spec!r} is not SEED:BLOCK=CONTROLLER")
+        out.setdefault(int(seed), {})[controller] = block
+    return out
+
+
+def read_seed_blocks(parser: argparse.ArgumentParser, specs: list[str], controllers: list[str],
+                     renames: dict[int, dict[str, str]]) -> dict[int, dict[str, dict[str, Any]]]:
     """``{training seed: {controller: criteria block}}`` from ``SEED=PATH`` arguments."""
     out: dict[int, dict[str, dict[str, Any]]] = {}
     for spec in specs:
@@ -39,12 +51,14 @@ def read_seed_blocks(parser: argparse.ArgumentParser, specs: list[str],
         if not sep or not seed.isdigit():
             parser.error(f"--metrics: {spec!r} is not SEED=PATH")
         try:
-            blocks = json.loads(Path(path).read_text())
+            raw = json.loads(Path(path).read_text())
         except (OSError, json.JSONDecodeError) as error:
             parser.error(f"--metrics: cannot read {path}: {error}")
-        missing = [c for c in controllers if c not in blocks]
+        names = renames.get(int(seed), {})
+        blocks = {c: raw[names.get(c, c)] for c in controllers if names.get(c, c) in raw}
+        missing = [names.get(c, c) for c in controllers if c not in blocks]
         if missing:
-            parser.error(f"--metrics: {path} has no block for {missing} (it has {sorted(blocks)})")
+            parser.error(f"--metrics: {path} has no block for {missing} (it has {sorted(raw)})")
         out[int(seed)] = {c: blocks[c] for c in controllers}
     return dict(sorted(out.items()))
 
@@ -102,12 +116,15 @@ def main() -> None:
     parser.add_argument("--metrics", action="append", required=True, metavar="SEED=PATH",
                         help="a training seed's criteria_test.py --metrics file")
     parser.add_argument("--controllers", nargs="+", required=True, help="blocks to compare (the first is the reference)")
+    parser.add_argument("--rename", action="append", default=[], metavar="SEED:BLOCK=CONTROLLER",
+                        help="in training seed SEED's file, read block BLOCK as CONTROLLER (a run named otherwise)")
     parser.add_argument("--out", default=None, help="also write every key to this JSON file")
     args = parser.parse_args()
     if len(args.metrics) < 2:
         parser.error("--metrics: give at least two training seeds")
     reference = args.controllers[0]
-    runs = runs_by_controller(read_seed_blocks(parser, args.metrics, args.controllers))
+    runs = runs_by_controller(read_seed_blocks(parser, args.metrics, args.controllers,
+                                                   read_renames(parser, args.rename)))
     result = summary(runs, reference) | {"successful": summary(successful_only(runs), reference)}
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -1,5 +1,5 @@
 controller: baseline
-run_key: ce8c7db88394bb71
+run_key: 267d2ecc55f3cbd9
 params:
   seed: 0
   geometry:

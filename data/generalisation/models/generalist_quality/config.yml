@@ -1,5 +1,5 @@
 controller: quality
-run_key: 1fbfd4a4f2cf1896
+run_key: 4afa8424e547dd19
 params:
   seed: 0
   geometry:
