@@ -169,6 +169,8 @@ def main() -> None:
     training, selection = ([load_arch(f) for f in arch_files(Path(args.arches), s, study)]
                            for s in ("training", "selection"))
     HistoryRun.history = args.history
+    curriculum = None
+    """What replaces the study's curriculum, with --force-from (its switch) or --force-per-uN (none)."""
     if args.force_from is not None:
         switch_step = int(args.force_from[0])
         if switch_step <= 0 or switch_step % study.generalists.eval_freq or switch_step >= args.steps:
@@ -183,17 +185,16 @@ def main() -> None:
         HistoryRun.relabel = args.relabel
         HistoryRun.keep_switch = None if args.keep_switch is None else Path(args.keep_switch)
     else:
-        curriculum = None if args.force_per_uN is not None else "study"
         for option in ("relabel", "keep_switch", "fork_from"):
             if getattr(args, option):
                 parser.error(f"--{option.replace('_', '-')}: only with --force-from")
     if args.fork_from is not None:
-        fork = fork_checkpoint(parser, Path(args.fork_from), curriculum[0], args.relabel)
+        fork = fork_checkpoint(parser, Path(args.fork_from), switch_step, args.relabel)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         run = HistoryRun(params, reward, study, training, selection,
                          Path(workdir) / "run", "benchmark")
-        if curriculum != "study":
+        if args.force_from is not None or args.force_per_uN is not None:
             run.curriculum = curriculum
         if args.fork_from is not None:
             shutil.copytree(fork / "checkpoint", run.checkpoint_dir)

@@ -59,7 +59,7 @@ def read_seed_blocks(parser: argparse.ArgumentParser, specs: list[str], controll
         missing = [names.get(c, c) for c in controllers if c not in blocks]
         if missing:
             parser.error(f"--metrics: {path} has no block for {missing} (it has {sorted(raw)})")
-        out[int(seed)] = {c: blocks[c] for c in controllers}
+        out[int(seed)] = blocks
     return dict(sorted(out.items()))
 
 
